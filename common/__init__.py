@@ -1,0 +1,1 @@
+"""Pieces every package shares: the bad-input error and the line-aware YAML loader."""
