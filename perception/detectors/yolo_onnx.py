@@ -1,0 +1,113 @@
+"""YOLO (v8/11 detection head) ONNX models run with OpenCV's DNN module.
+
+The model is expected in the layout ``ultralytics export format=onnx nms=False`` writes:
+
+- input ``1×3×S×S`` float32, RGB, values 0..1, the frame letterboxed into the square;
+- output ``1×(4+nc)×N``: for each of N candidates the rows ``cx, cy, w, h`` in input pixels,
+  then ``nc`` class scores that are already sigmoid-activated; no NMS inside the graph.
+
+Decoding follows ultralytics' ``non_max_suppression``: each candidate takes its best class,
+candidates below ``conf_threshold`` or outside ``class_ids`` are dropped, then class-aware NMS.
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from common.errors import InputError
+from perception.detectors.base import PERSON_CLASS_ID, Detection, clip_boxes_xyxy
+from perception.detectors.letterbox import LetterboxGeometry, letterbox
+
+MAX_DETECTIONS = 300
+
+
+class YoloOnnxDetector:
+    """People (or any COCO classes) from a YOLO ONNX model; see the module docstring for the layout."""
+
+    def __init__(self, model_path: str | Path, input_size: int = 640, conf_threshold: float = 0.25,
+                 iou_threshold: float = 0.45, class_ids: Sequence[int] | None = (PERSON_CLASS_ID,)) -> None:
+        self.model_path = Path(model_path)
+        self.input_size = int(input_size)
+        self.conf_threshold = float(conf_threshold)
+        self.iou_threshold = float(iou_threshold)
+        self.class_ids = None if class_ids is None else tuple(int(c) for c in class_ids)
+        self._net = _read_net(self.model_path)
+        self._check_output_layout()
+
+    def detect(self, rgb: np.ndarray) -> list[Detection]:
+        """Detections in ``rgb`` (H×W×3 uint8, RGB), boxes in its pixels, best first."""
+        rgb = np.asarray(rgb)
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ValueError(f"expected an H×W×3 RGB image, got shape {rgb.shape}")
+        image, geometry = letterbox(rgb, self.input_size)
+        return self.decode(self._forward(image), geometry)
+
+    def decode(self, output: np.ndarray, geometry: LetterboxGeometry) -> list[Detection]:
+        """Detections from the raw ``1×(4+nc)×N`` output of a frame letterboxed with ``geometry``."""
+        candidates = np.asarray(output, dtype=np.float32)[0].T  # N × (4 + nc)
+        scores = candidates[:, 4:]
+        class_ids = scores.argmax(axis=1)
+        confidences = scores[np.arange(len(scores)), class_ids]
+        # Degenerate boxes (no width or height) say nothing about where anything is.
+        keep = (confidences >= self.conf_threshold) & (candidates[:, 2] > 0) & (candidates[:, 3] > 0)
+        if self.class_ids is not None:
+            keep &= np.isin(class_ids, self.class_ids)
+        candidates, class_ids, confidences = candidates[keep], class_ids[keep], confidences[keep]
+        if len(candidates) == 0:
+            return []
+
+        cx, cy, w, h = candidates[:, 0], candidates[:, 1], candidates[:, 2], candidates[:, 3]
+        boxes_xywh_input = np.stack([cx - w / 2, cy - h / 2, w, h], axis=1)
+        kept = cv2.dnn.NMSBoxesBatched(boxes_xywh_input.tolist(), confidences.tolist(), class_ids.tolist(),
+                                       self.conf_threshold, self.iou_threshold)
+        kept = np.asarray(kept, dtype=int).reshape(-1)
+        kept = kept[np.argsort(-confidences[kept], kind="stable")][:MAX_DETECTIONS]
+
+        boxes_xyxy_input = np.column_stack([boxes_xywh_input[kept, :2],
+                                            boxes_xywh_input[kept, :2] + boxes_xywh_input[kept, 2:]])
+        boxes_xyxy_px = clip_boxes_xyxy(geometry.to_frame(boxes_xyxy_input),
+                                        geometry.frame_width, geometry.frame_height)
+        # A box that lies wholly in the padding has nothing left once clipped to the frame.
+        return [Detection(box, float(confidences[i]), int(class_ids[i]))
+                for box, i in zip(boxes_xyxy_px, kept) if box[2] > box[0] and box[3] > box[1]]
+
+    def _forward(self, image: np.ndarray) -> np.ndarray:
+        # The letterboxed image is already S×S and RGB: the blob only scales to 0..1 and goes CHW.
+        blob = cv2.dnn.blobFromImage(image, scalefactor=1.0 / 255.0, swapRB=False)
+        self._net.setInput(blob)
+        return self._net.forward()
+
+    def _check_output_layout(self) -> None:
+        """Run the model once on a grey input so a wrong kind of model fails here, not mid-flight."""
+        grey = np.full((self.input_size, self.input_size, 3), 114, np.uint8)
+        try:
+            output = self._forward(grey)
+        except cv2.error as error:
+            raise InputError(f"model does not run with a 1×3×{self.input_size}×{self.input_size} input "
+                             f"({_cv_message(error)})", file=self.model_path) from None
+        if output.ndim != 3 or output.shape[0] != 1 or output.shape[1] < 5:
+            raise InputError(f"model output has shape {tuple(output.shape)}, expected 1×(4+classes)×N "
+                             "(a YOLO detection export without NMS)", file=self.model_path)
+
+
+def _read_net(model_path: Path) -> cv2.dnn.Net:
+    if not model_path.is_file():
+        raise InputError("model file not found", file=model_path)
+    try:
+        net = cv2.dnn.readNetFromONNX(str(model_path))
+    except cv2.error as error:
+        raise InputError(f"not a readable ONNX model ({_cv_message(error)})", file=model_path) from None
+    if net.empty():
+        raise InputError("not a readable ONNX model", file=model_path)
+    return net
+
+
+def _cv_message(error: Exception) -> str:
+    """The human part of an OpenCV error (it also carries the C++ source path and function)."""
+    text = " ".join(str(error).split())
+    match = re.search(r"error: \([^)]*\) (.*?)(?: in function '[^']*')?$", text)
+    return match.group(1) if match else text
