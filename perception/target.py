@@ -1,0 +1,167 @@
+"""Which detected person is the goal, and where that goal is in the world.
+
+For each person box the goal pixel is the box centre. Its position comes from the depth image
+(the median of the valid depths over the box's central region, robust to background pixels
+and holes) or, where depth is missing, from where the ray through the box's bottom centre (the
+feet) meets the floor. Either way the result is the point on the person's vertical axis at the
+height the box centre is seen at: the camera sees the person's front surface, so the point is
+pushed ``body_depth_m`` further along the horizontal viewing direction.
+
+The person for the current step is chosen by continuity with the current track first, then by
+the role's expected place (a named site), with the detector's confidence breaking near ties.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, ray_floor_intersection
+from perception.detectors.base import Detection
+
+GoalMethod = Literal["depth", "floor"]
+SelectedBy = Literal["track", "site", "confidence"]
+
+
+@dataclass(frozen=True)
+class GoalConfig:
+    """How goals are measured and chosen.
+
+    depth_region_fraction: the central part of the box (this fraction of its width and height)
+        whose depths are read.
+    min_valid_depth_fraction: below this share of valid depths in that region, depth is missing.
+    depth_range_m: depths outside (min, max) are not valid (sensor noise, sky, saturation).
+    body_depth_m: from the surface the camera sees to the person's vertical axis.
+    floor_down_m: the floor plane's down coordinate, for the no-depth fallback.
+    track_gate_m: a person this close (horizontally) to the current track is the same person.
+    site_radius_m: a person this close to the role's expected place may be the one sought.
+    confidence_weight: how much low confidence costs, against distance in gate or radius units.
+    """
+
+    depth_region_fraction: float = 0.3
+    min_valid_depth_fraction: float = 0.25
+    depth_range_m: tuple[float, float] = (0.1, 20.0)
+    body_depth_m: float = 0.15
+    floor_down_m: float = 0.0
+    track_gate_m: float = 1.5
+    site_radius_m: float = 4.0
+    confidence_weight: float = 0.5
+
+
+@dataclass(frozen=True)
+class GoalEstimate:
+    """One person's goal: where in the world (NED), where in the image, and how it was measured."""
+
+    goal_ned: np.ndarray
+    goal_px: np.ndarray
+    detection: Detection
+    depth_m: float | None
+    method: GoalMethod
+    selected_by: SelectedBy | None = None
+
+    @property
+    def goal_ne(self) -> np.ndarray:
+        return self.goal_ned[:2].copy()
+
+
+def box_depth_m(detection: Detection, depth_m: np.ndarray, config: GoalConfig = GoalConfig()) -> float | None:
+    """The median valid depth over the central region of the box, or None where too few are valid."""
+    x1, y1, x2, y2 = detection.box_xyxy_px
+    (cu, cv), (w, h) = detection.centre_px, detection.size_px
+    half_w, half_h = max(w * config.depth_region_fraction / 2, 0.5), max(h * config.depth_region_fraction / 2, 0.5)
+    height, width = depth_m.shape
+    u0, u1 = int(np.floor(max(cu - half_w, x1, 0))), int(np.ceil(min(cu + half_w, x2, width)))
+    v0, v1 = int(np.floor(max(cv - half_h, y1, 0))), int(np.ceil(min(cv + half_h, y2, height)))
+    region = depth_m[v0:v1, u0:u1]
+    if region.size == 0:
+        return None
+    lo, hi = config.depth_range_m
+    with np.errstate(invalid="ignore"):
+        valid = region[np.isfinite(region) & (region > lo) & (region < hi)]
+    if valid.size == 0 or valid.size < config.min_valid_depth_fraction * region.size:
+        return None
+    return float(np.median(valid))
+
+
+def estimate_goal(detection: Detection, depth_m: np.ndarray | None, intrinsics: CameraIntrinsics,
+                  pose: CameraPose, config: GoalConfig = GoalConfig()) -> GoalEstimate | None:
+    """The goal for one detection; None where neither depth nor the floor can place it."""
+    goal_px = detection.centre_px
+    if depth_m is not None:
+        if depth_m.shape != (intrinsics.height, intrinsics.width):
+            raise ValueError(f"depth image is {depth_m.shape[1]}×{depth_m.shape[0]}, "
+                             f"the camera {intrinsics.width}×{intrinsics.height}")
+        depth = box_depth_m(detection, depth_m, config)
+        if depth is not None:
+            surface_ned = pixel_to_world(goal_px[None, :], depth, intrinsics, pose)[0]
+            return GoalEstimate(_behind_surface(surface_ned, pose, config.body_depth_m), goal_px,
+                                detection, depth, "depth")
+    surface_ned = _surface_from_feet(detection, intrinsics, pose, config.floor_down_m)
+    if surface_ned is None:
+        return None
+    return GoalEstimate(_behind_surface(surface_ned, pose, config.body_depth_m), goal_px, detection, None, "floor")
+
+
+def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, intrinsics: CameraIntrinsics,
+                  pose: CameraPose, *, expected_ned: np.ndarray | None = None, track_ne: np.ndarray | None = None,
+                  config: GoalConfig = GoalConfig()) -> GoalEstimate | None:
+    """The goal for the person this step is after, or None where no detection qualifies.
+
+    ``track_ne`` is the tracker's current (predicted) goal, None when there is no live track;
+    ``expected_ned`` is where the role is expected (its site), None when anywhere will do.
+    A person within ``track_gate_m`` of the track wins; failing that, one within
+    ``site_radius_m`` of the expected place; with neither reference, the most confident.
+    With a reference but nobody near it the answer is None: a stranger is not the goal.
+    """
+    estimates = [e for e in (estimate_goal(d, depth_m, intrinsics, pose, config) for d in detections)
+                 if e is not None]
+    references: list[tuple[SelectedBy, np.ndarray | None, float]] = []
+    if track_ne is not None:
+        references.append(("track", np.asarray(track_ne, dtype=float)[:2], config.track_gate_m))
+    if expected_ned is not None:
+        references.append(("site", np.asarray(expected_ned, dtype=float)[:2], config.site_radius_m))
+    if not references:
+        references.append(("confidence", None, 1.0))
+
+    for selected_by, reference_ne, radius_m in references:
+        scored = []
+        for estimate in estimates:
+            distance = 0.0 if reference_ne is None else float(np.linalg.norm(estimate.goal_ne - reference_ne))
+            if distance <= radius_m:
+                cost = distance / radius_m + config.confidence_weight * (1.0 - estimate.detection.confidence)
+                scored.append((cost, estimate))
+        if scored:
+            best = min(scored, key=lambda pair: pair[0])[1]
+            return GoalEstimate(best.goal_ned, best.goal_px, best.detection, best.depth_m, best.method, selected_by)
+    return None
+
+
+def _surface_from_feet(detection: Detection, intrinsics: CameraIntrinsics, pose: CameraPose,
+                       floor_down_m: float) -> np.ndarray | None:
+    """The centre ray's point at the feet's horizontal range: the front surface at box-centre height."""
+    _, _, _, v_bottom = detection.box_xyxy_px
+    if v_bottom >= intrinsics.height - 1.0:
+        return None  # the box reaches the frame's bottom edge: the feet may be out of view
+    feet_ned = ray_floor_intersection(detection.bottom_centre_px[None, :], intrinsics, pose, floor_down_m)[0]
+    if not np.isfinite(feet_ned).all():
+        return None
+    camera_ned = np.asarray(pose.position_ned, dtype=float)
+    range_m = float(np.linalg.norm(feet_ned[:2] - camera_ned[:2]))
+    centre_ray_ned = intrinsics.rays_cam(detection.centre_px[None, :])[0] @ pose.world_from_camera.T
+    horizontal = float(np.linalg.norm(centre_ray_ned[:2]))
+    if horizontal < 1e-6:
+        return None  # looking straight down the centre ray: no horizontal range to match
+    return camera_ned + centre_ray_ned * (range_m / horizontal)
+
+
+def _behind_surface(surface_ned: np.ndarray, pose: CameraPose, body_depth_m: float) -> np.ndarray:
+    """``surface_ned`` moved ``body_depth_m`` away from the camera, horizontally."""
+    away_ne = surface_ned[:2] - np.asarray(pose.position_ned, dtype=float)[:2]
+    norm = float(np.linalg.norm(away_ne))
+    if norm < 1e-6:
+        return surface_ned.copy()
+    goal_ned = surface_ned.copy()
+    goal_ned[:2] += away_ne / norm * body_depth_m
+    return goal_ned
