@@ -1,0 +1,226 @@
+"""Training the denoiser: x0-prediction DDPM loss, EMA weights, checkpoints, resume, DDP.
+
+After the paper: the clean mask x0 is predicted from x_t (squared-cosine schedule, T = 100), and
+the loss is ``λ_path · MSE(trajectory) + λ_endpoint · ½ (MSE(start) + MSE(goal))``. Ours: the
+weights (λ_path = 1, λ_endpoint = 0.25: the endpoints are inpainted at sampling anyway), a
+per-pixel weight ``1 + TRAJECTORY_FOREGROUND_WEIGHT · target`` inside the trajectory MSE (the
+line covers ~3 % of the image; without it the model learns "empty" first), mirror augmentation
+(a left-right flipped scene is as valid as the original), AdamW with warm-up and cosine decay,
+and EMA of the weights (decay 0.999) — the EMA weights are the ones exported.
+
+Runs on CPU or GPU; under ``torchrun`` (``WORLD_SIZE`` > 1) it wraps the model in
+DistributedDataParallel and shards each epoch across ranks (rank 0 validates and saves).
+"""
+from __future__ import annotations
+
+import copy
+import logging
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from common.errors import InputError
+from planner.dataset import load_split
+from planner.denoisers import TorchDenoiser
+from planner.masks import to_diffusion
+from planner.model import ConditionalUNet, UNetConfig, timestep_features
+from planner.sampling import ddim_sample
+from planner.schedule import NoiseSchedule
+from planner.weights import save_inference_weights
+
+log = logging.getLogger(__name__)
+
+TRAJECTORY_FOREGROUND_WEIGHT = 3.0
+VALIDATION_SAMPLES = 200
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    data_dir: str
+    run_dir: str
+    epochs: int = 20
+    batch_size: int = 32
+    learning_rate: float = 2e-3
+    weight_decay: float = 1e-4
+    warmup_steps: int = 200
+    ema_decay: float = 0.999
+    lambda_path: float = 1.0
+    lambda_endpoint: float = 0.25
+    num_train_steps: int = 100
+    seed: int = 0
+    threads: int = 2
+    train_limit: int | None = None
+    val_limit: int | None = None
+    model: UNetConfig = field(default_factory=UNetConfig)
+
+
+def mask_loss(x0_pred: torch.Tensor, x0: torch.Tensor, lambda_path: float, lambda_endpoint: float) -> torch.Tensor:
+    """λ_path · weighted MSE(trajectory) + λ_endpoint · ½ (MSE(start) + MSE(goal)), in diffusion space."""
+    foreground = (x0[:, 2] + 1.0) / 2.0
+    weight = 1.0 + TRAJECTORY_FOREGROUND_WEIGHT * foreground
+    path = (weight * (x0_pred[:, 2] - x0[:, 2]) ** 2).mean() / weight.mean()
+    endpoints = 0.5 * (((x0_pred[:, 0] - x0[:, 0]) ** 2).mean() + ((x0_pred[:, 1] - x0[:, 1]) ** 2).mean())
+    return lambda_path * path + lambda_endpoint * endpoints
+
+
+def tensors_from_samples(samples: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
+    """x0 (N×3×64×64 in [-1, 1]) and the condition (N×5×64×64) of dataset samples.
+
+    The condition's heat maps are the mask's own start and goal channels (the same blobs).
+    """
+    mask = torch.from_numpy(samples["mask"].astype(np.float32))
+    rgb = torch.from_numpy(samples["rgb"]).permute(0, 3, 1, 2).float() / 127.5 - 1.0
+    return to_diffusion(mask), torch.cat([rgb, mask[:, :2]], dim=1)
+
+
+def mirror(x0: torch.Tensor, condition: torch.Tensor, flip: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Left-right flip the samples where ``flip`` (B,) is True."""
+    index = flip.nonzero().flatten()
+    x0, condition = x0.clone(), condition.clone()
+    x0[index] = x0[index].flip(-1)
+    condition[index] = condition[index].flip(-1)
+    return x0, condition
+
+
+class Ema:
+    """Exponential moving average of a model's weights (warming up from a short horizon)."""
+
+    def __init__(self, model: nn.Module, decay: float) -> None:
+        self.model = copy.deepcopy(model).eval()
+        self.decay = decay
+        self.updates = 0
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+
+    @torch.no_grad()
+    def update(self, model: nn.Module) -> None:
+        self.updates += 1
+        decay = min(self.decay, (1.0 + self.updates) / (10.0 + self.updates))
+        for ema_p, p in zip(self.model.state_dict().values(), model.state_dict().values()):
+            if ema_p.dtype.is_floating_point:
+                ema_p.mul_(decay).add_(p.detach(), alpha=1.0 - decay)
+            else:
+                ema_p.copy_(p)
+
+
+def learning_rate_at(step: int, total_steps: int, config: TrainConfig) -> float:
+    if step < config.warmup_steps:
+        return config.learning_rate * (step + 1) / config.warmup_steps
+    progress = (step - config.warmup_steps) / max(1, total_steps - config.warmup_steps)
+    return config.learning_rate * (0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress))))
+
+
+@torch.no_grad()
+def validate(model: ConditionalUNet, schedule: NoiseSchedule, x0: torch.Tensor, condition: torch.Tensor,
+             config: TrainConfig) -> dict[str, float]:
+    """Loss at fixed (t, noise) and the trajectory MSE of 4-step DDIM samples, on the first samples."""
+    generator = torch.Generator().manual_seed(1234)
+    n = min(VALIDATION_SAMPLES, len(x0))
+    x0, condition = x0[:n].to(_device_of(model)), condition[:n].to(_device_of(model))
+    t = torch.randint(0, schedule.num_steps, (n,), generator=generator).to(x0.device)
+    noise = torch.randn(x0.shape, generator=generator).to(x0.device)
+    model.eval()
+    pred = model.predict_x0(schedule.q_sample(x0, t, noise), condition, t, schedule.num_steps)
+    loss = float(mask_loss(pred, x0, config.lambda_path, config.lambda_endpoint))
+    sampled = ddim_sample(TorchDenoiser(model, schedule.num_steps), schedule, condition.cpu(), x0.cpu(), 4,
+                          torch.Generator().manual_seed(0))
+    mse01 = float((((sampled - x0.cpu()) / 2.0) ** 2).mean())
+    return {"val_loss": loss, "val_mask_mse_ddim4": mse01}
+
+
+def _device_of(model: nn.Module) -> torch.device:
+    return next(model.parameters()).device
+
+
+def _distributed() -> tuple[int, int]:
+    world_size = int(os.environ.get("WORLD_SIZE", "1"))
+    if world_size > 1 and not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (torch.distributed.get_rank() if world_size > 1 else 0), world_size
+
+
+def train(config: TrainConfig, resume: bool = False, export_to: Path | None = None,
+          info: dict | None = None) -> dict:
+    """Train (or resume) a run in ``config.run_dir``; returns the last epoch's metrics."""
+    torch.set_num_threads(config.threads)
+    rank, world_size = _distributed()
+    device = torch.device(f"cuda:{int(os.environ.get('LOCAL_RANK', 0))}" if torch.cuda.is_available() else "cpu")
+    torch.manual_seed(config.seed + rank)
+    run_dir = Path(config.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    train_x0, train_cond = tensors_from_samples(load_split(Path(config.data_dir), "train", config.train_limit))
+    val_x0, val_cond = tensors_from_samples(load_split(Path(config.data_dir), "val", config.val_limit))
+    schedule = NoiseSchedule.squared_cosine(config.num_train_steps)
+    model = ConditionalUNet(config.model).to(device)
+    ema = Ema(model, config.ema_decay)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    start_epoch, step, history = 0, 0, []
+    checkpoint_path = run_dir / "last.pt"
+    if resume:
+        if not checkpoint_path.is_file():
+            raise InputError("no checkpoint to resume from", file=checkpoint_path)
+        state = torch.load(checkpoint_path, map_location=device, weights_only=False)
+        model.load_state_dict(state["model"])
+        ema.model.load_state_dict(state["ema"])
+        ema.updates = state["ema_updates"]
+        optimizer.load_state_dict(state["optimizer"])
+        start_epoch, step, history = state["epoch"], state["step"], state["history"]
+        torch.set_rng_state(state["rng"])
+    trained = nn.parallel.DistributedDataParallel(model) if world_size > 1 else model
+    per_rank = len(train_x0) // world_size
+    steps_per_epoch = per_rank // config.batch_size
+    total_steps = steps_per_epoch * config.epochs
+    for epoch in range(start_epoch, config.epochs):
+        began = time.perf_counter()
+        generator = torch.Generator().manual_seed(config.seed * 1000 + epoch)
+        order = torch.randperm(len(train_x0), generator=generator)[rank * per_rank:(rank + 1) * per_rank]
+        model.train()
+        running = 0.0
+        bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{config.epochs}", disable=rank != 0)
+        for batch_index in bar:
+            index = order[batch_index * config.batch_size:(batch_index + 1) * config.batch_size]
+            x0, condition = mirror(train_x0[index], train_cond[index], torch.rand(len(index)) < 0.5)
+            x0, condition = x0.to(device), condition.to(device)
+            t = torch.randint(0, schedule.num_steps, (len(index),), device=device)
+            x_t = schedule.q_sample(x0, t, torch.randn_like(x0))
+            features = timestep_features(t, config.model.step_features, schedule.num_steps)
+            loss = mask_loss(trained(x_t, condition, features), x0, config.lambda_path, config.lambda_endpoint)
+            for group in optimizer.param_groups:
+                group["lr"] = learning_rate_at(step, total_steps, config)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            ema.update(model)
+            step += 1
+            running += float(loss)
+            bar.set_postfix(loss=f"{running / (batch_index + 1):.4f}")
+        if rank != 0:
+            continue
+        metrics = {"epoch": epoch + 1, "step": step, "train_loss": running / max(1, steps_per_epoch),
+                   "epoch_s": time.perf_counter() - began,
+                   **validate(ema.model, schedule, val_x0, val_cond, config)}
+        history.append(metrics)
+        log.info("epoch %d: %s", epoch + 1, {k: round(v, 5) for k, v in metrics.items()})
+        torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
+                    "optimizer": optimizer.state_dict(), "epoch": epoch + 1, "step": step, "history": history,
+                    "rng": torch.get_rng_state(), "config": _config_dict(config)}, checkpoint_path)
+        export = {"trained_epochs": epoch + 1, "history": history, "train_config": _config_dict(config),
+                  **(info or {})}
+        save_inference_weights(ema.model.cpu(), schedule.num_steps, run_dir / "unet_ema.pt", export)
+        if export_to is not None:
+            save_inference_weights(ema.model, schedule.num_steps, Path(export_to), export)
+        ema.model.to(device)
+    return history[-1] if history else {}
+
+
+def _config_dict(config: TrainConfig) -> dict:
+    data = asdict(config)
+    data["model"] = config.model.to_dict()
+    return data
