@@ -22,6 +22,10 @@ EXIT_LINK_FAILED = 3
 # Sub-command modules under mission/commands/, in the order ``--help`` lists them.
 COMMAND_MODULES = [
     "sitl",
+    "dataset",
+    "train",
+    "evaluate",
+    "plan",
 ]
 
 

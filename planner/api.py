@@ -22,7 +22,7 @@ from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
 from planner.sampling import Denoiser, ddim_sample, ddpm_sample
 from planner.schedule import NoiseSchedule
-from planner.weights import DEFAULT_WEIGHTS_ONNX, DEFAULT_WEIGHTS_PT, load_unet
+from planner.weights import DEFAULT_WEIGHTS_PT, load_unet
 
 DEFAULT_DDIM_STEPS = 4
 VEHICLE_CLEARANCE_M = 0.3
@@ -54,13 +54,12 @@ class Planner:
         self.generator = torch.Generator().manual_seed(seed)
 
     @classmethod
-    def from_weights(cls, backend: str = "onnx", path: Path | None = None, **kwargs) -> "Planner":
-        """The shipped (or given) weights on ``backend`` 'onnx' (OpenCV dnn) or 'torch'."""
-        model, num_steps = load_unet(DEFAULT_WEIGHTS_PT if backend == "onnx" or path is None
-                                     else Path(path))
+    def from_weights(cls, backend: str = "onnx", weights_pt: Path = DEFAULT_WEIGHTS_PT, **kwargs) -> "Planner":
+        """Weights written by training (``.pt`` with its ``.onnx`` beside it) on ``backend``:
+        'onnx' (OpenCV dnn, the runtime path) or 'torch'."""
+        model, num_steps = load_unet(Path(weights_pt))
         if backend == "onnx":
-            denoiser = OnnxDenoiser(Path(path) if path else DEFAULT_WEIGHTS_ONNX,
-                                    model.config.step_features, num_steps)
+            denoiser = OnnxDenoiser(Path(weights_pt).with_suffix(".onnx"), model.config.step_features, num_steps)
         else:
             denoiser = TorchDenoiser(model, num_steps)
         return cls(denoiser, num_steps, **kwargs)
