@@ -1,0 +1,91 @@
+"""Approach a tracked person to the stand-off distance along planned paths.
+
+It replans on a period and whenever the tracked goal has moved more than a threshold; planning
+runs on a worker and its path is handed to the path streamer when it arrives. It succeeds when
+the horizontal distance to the person is within ``STANDOFF_TOLERANCE_M`` beyond the stand-off;
+every path it flies ends on the stand-off circle plus a margin, so it never aims closer.
+"""
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from mission import blackboard as bb
+from mission.behaviours.base import Job, MissionBehaviour
+from mission.context import MissionContext
+from mission.geometry import horizontal_distance_m, yaw_towards_rad
+from mission.schema import PlannerConfig
+
+STANDOFF_TOLERANCE_M = 0.2
+# Aim this far outside the stand-off: tracking noise and overshoot stay on the safe side.
+STANDOFF_MARGIN_M = 0.1
+SETTLED_SPEED_MPS = 0.1
+
+
+class ApproachTarget(MissionBehaviour):
+    def __init__(self, ctx: MissionContext, role: str, standoff_m: float, planner: PlannerConfig) -> None:
+        super().__init__(f"Fly to {standoff_m:g} m from {role}", ctx, reads=(bb.target_key(role),))
+        self.role = role
+        self.standoff_m = standoff_m
+        self.replan_period_s = planner.replan_period_s
+        self.replan_goal_moved_m = planner.replan_goal_moved_m
+        self.job: Job | None = None
+        self.planned_s = -np.inf
+        self.planned_goal_ned: np.ndarray | None = None
+        self.plans = 0
+        self.last_source = ""
+
+    def initialise(self) -> None:
+        self.job = None
+        self.planned_s = -np.inf
+        self.planned_goal_ned = None
+
+    def update(self) -> Status:
+        target = self.read(bb.target_key(self.role)) or {}
+        if target.get("goal_ned") is None:
+            self.feedback_message = f"no goal for {self.role}"
+            return Status.FAILURE
+        goal_ned = np.asarray(target["goal_ned"], dtype=float)
+        position_ned = self.position_ned()
+        distance_m = horizontal_distance_m(position_ned, goal_ned)
+        if self.job is not None and not self.job.running:
+            self._fly(goal_ned)
+        if self._arrived(distance_m):
+            self.ctx.stop_flying()
+            self.feedback_message = f"at {distance_m:.2f} m from {self.role}"
+            return Status.SUCCESS
+        if self.job is None and self._needs_plan(goal_ned):
+            self.job = Job(self.ctx, self.ctx.planner.plan, self.ctx.latest_frame, position_ned, goal_ned,
+                           self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.vehicle.altitude_m)
+            self.planned_s, self.planned_goal_ned = self.now_s(), goal_ned
+        self.feedback_message = f"{distance_m:.2f} m from {self.role}, plan {self.plans} ({self.last_source})"
+        return Status.RUNNING
+
+    def _needs_plan(self, goal_ned: np.ndarray) -> bool:
+        if self.ctx.latest_frame is None:
+            return False
+        if self.planned_goal_ned is None or self.now_s() - self.planned_s >= self.replan_period_s:
+            return True
+        return horizontal_distance_m(goal_ned, self.planned_goal_ned) > self.replan_goal_moved_m
+
+    def _fly(self, goal_ned: np.ndarray) -> None:
+        job, self.job = self.job, None
+        if job.error is not None:
+            self.logger.warning(f"planning failed: {job.error}")
+            return
+        plan = job.result()
+        self.plans += 1
+        self.last_source = plan.source
+        self.ctx.record(event="plan", role=self.role, source=plan.source, waypoints=len(plan.waypoints_ned),
+                        duration_s=round(plan.duration_s, 4))
+        self.ctx.streamer.fly_path(plan.waypoints_ned, self.ctx.mission.vehicle.speed_mps,
+                                   yaw_rad=yaw_towards_rad(plan.waypoints_ned[0], goal_ned))
+
+    def _arrived(self, distance_m: float) -> bool:
+        speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0, 0, 0]))[:2]))
+        return (self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M
+                and speed_mps < SETTLED_SPEED_MPS and self.planned_goal_ned is not None)
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.stop_flying()

@@ -1,0 +1,69 @@
+"""The base of every mission behaviour: the context, blackboard access and worker jobs."""
+from __future__ import annotations
+
+from concurrent.futures import Future
+from typing import Any, Callable, Iterable
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from mission import blackboard as bb
+from mission.context import MissionContext
+
+
+class MissionBehaviour(py_trees.behaviour.Behaviour):
+    """A behaviour that reads the vehicle's state from the blackboard and may write ``writes``."""
+
+    def __init__(self, name: str, ctx: MissionContext, *, reads: Iterable[str] = (),
+                 writes: Iterable[str] = ()) -> None:
+        super().__init__(name)
+        self.ctx = ctx
+        self.board = self.attach_blackboard_client(name=name)
+        for key in (*bb.VEHICLE_KEYS, *reads):
+            self.board.register_key(key=key, access=Access.READ)
+        for key in writes:
+            self.board.register_key(key=key, access=Access.WRITE)
+
+    def read(self, key: str, default: Any = None) -> Any:
+        try:
+            return self.board.get(key)
+        except KeyError:
+            return default
+
+    def now_s(self) -> float:
+        return float(self.read(bb.TIME_S, 0.0))
+
+    def position_ned(self) -> np.ndarray:
+        return np.asarray(self.read(bb.POSITION_NED, [0.0, 0.0, 0.0]), dtype=float)
+
+    def altitude_m(self) -> float:
+        return -float(self.position_ned()[2])
+
+
+class Job:
+    """One piece of slow work running beside the tree, polled from ``update()``."""
+
+    def __init__(self, ctx: MissionContext, fn: Callable[..., Any], *args: Any) -> None:
+        self.future: Future = ctx.submit(fn, *args)
+
+    @property
+    def running(self) -> bool:
+        return not self.future.done()
+
+    @property
+    def error(self) -> BaseException | None:
+        return None if self.running else self.future.exception()
+
+    def result(self) -> Any:
+        return self.future.result()
+
+    def poll(self, what: str, behaviour: py_trees.behaviour.Behaviour) -> Status | None:
+        """RUNNING while the job runs, FAILURE (with the reason) if it raised, None once done."""
+        if self.running:
+            behaviour.feedback_message = f"waiting for {what}"
+            return Status.RUNNING
+        if self.error is not None:
+            behaviour.feedback_message = f"{what} failed: {self.error}"
+            return Status.FAILURE
+        return None

@@ -1,0 +1,70 @@
+"""Safety guards: conditions ticked above the steps on every tick.
+
+A guard succeeds while its condition holds. The first time it fails it *latches*: it stays
+failed for the rest of the flight and writes why on the blackboard, so the mission is preempted
+into the safe state once and never resumes on a flickering link or a noisy battery reading.
+"""
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from mission import blackboard as bb
+from mission.behaviours.base import MissionBehaviour
+from mission.context import MissionContext
+from mission.schema import Geofence
+
+
+class SafetyGuard(MissionBehaviour):
+    """Base of the latching guards; subclasses say what is wrong (or None) in :meth:`problem`."""
+
+    def __init__(self, name: str, ctx: MissionContext) -> None:
+        super().__init__(name, ctx, writes=(bb.SAFETY_TRIPPED,))
+        self.tripped: str | None = None
+
+    def problem(self) -> str | None:
+        raise NotImplementedError
+
+    def update(self) -> Status:
+        if self.tripped is None:
+            self.tripped = self.problem()
+            if self.tripped is not None:
+                if self.read(bb.SAFETY_TRIPPED) is None:
+                    self.board.set(bb.SAFETY_TRIPPED, self.tripped)
+                self.ctx.record(event="safety", guard=self.name, reason=self.tripped)
+        self.feedback_message = self.tripped or "ok"
+        return Status.FAILURE if self.tripped else Status.SUCCESS
+
+
+class LinkAlive(SafetyGuard):
+    def __init__(self, ctx: MissionContext) -> None:
+        super().__init__("Link alive", ctx)
+
+    def problem(self) -> str | None:
+        return None if self.read(bb.LINK_OK, True) else "vehicle link lost"
+
+
+class BatteryAbove(SafetyGuard):
+    def __init__(self, ctx: MissionContext, min_pct: float) -> None:
+        super().__init__(f"Battery above {min_pct:g}%", ctx)
+        self.min_pct = min_pct
+
+    def problem(self) -> str | None:
+        battery_pct = self.read(bb.BATTERY_PCT)
+        if battery_pct is None or battery_pct < 0:  # the autopilot does not report it
+            return None
+        if battery_pct < self.min_pct:
+            return f"battery {battery_pct:.0f}% is below the minimum {self.min_pct:g}%"
+        return None
+
+
+class InsideGeofence(SafetyGuard):
+    def __init__(self, ctx: MissionContext, fence: Geofence) -> None:
+        super().__init__("Inside geofence", ctx)
+        self.fence = fence
+
+    def problem(self) -> str | None:
+        position_ned = self.position_ned()
+        if self.fence.contains(position_ned):
+            return None
+        north, east, down = position_ned
+        return f"left the geofence at north {north:.2f} m, east {east:.2f} m, altitude {-down:.2f} m"

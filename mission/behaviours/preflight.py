@@ -1,0 +1,73 @@
+"""The check before take-off: what the autopilot says about itself, against what the mission needs.
+
+It reads the position estimate, the battery, the gripper (``GRIP_ENABLE`` and a servo output
+with the gripper function), the GCS failsafe, and ``RTL_ALT`` against the arena ceiling, and
+refuses with one message listing everything that is wrong.
+"""
+from __future__ import annotations
+
+from py_trees.common import Status
+
+from mission import blackboard as bb
+from mission.behaviours.base import Job, MissionBehaviour
+from mission.context import MissionContext
+
+SERVO_FUNCTION_GRIPPER = 28
+SERVO_OUTPUTS = 16
+# RTL climbs to RTL_ALT; indoors it must stay this far under the ceiling.
+CEILING_CLEARANCE_M = 0.3
+
+
+class PreflightCheck(MissionBehaviour):
+    def __init__(self, ctx: MissionContext, *, needs_gripper: bool) -> None:
+        super().__init__("Preflight check", ctx)
+        self.needs_gripper = needs_gripper
+        self.job: Job | None = None
+
+    def initialise(self) -> None:
+        self.job = Job(self.ctx, self.problems)
+
+    def update(self) -> Status:
+        status = self.job.poll("parameters", self)
+        if status is not None:
+            return status
+        problems = self.job.result()
+        if problems:
+            self.feedback_message = "refused: " + "; ".join(problems)
+            return Status.FAILURE
+        self.feedback_message = "ready"
+        return Status.SUCCESS
+
+    def problems(self) -> list[str]:
+        """Everything that should stop the take-off (runs on a worker: parameter reads wait)."""
+        link, mission = self.ctx.link, self.ctx.mission
+        problems = []
+        if not self.read(bb.POSITION_OK, False):
+            problems.append("no position estimate from the autopilot")
+        battery_pct = self.read(bb.BATTERY_PCT)
+        if battery_pct is not None and 0 <= battery_pct <= mission.safety.min_battery_pct:
+            problems.append(f"battery {battery_pct:.0f}% is not above the minimum {mission.safety.min_battery_pct:g}%")
+        if self.needs_gripper:
+            if link.get_param("GRIP_ENABLE") < 1:
+                problems.append("gripper disabled (set GRIP_ENABLE 1)")
+            elif not any(_param_or_none(link, f"SERVO{n}_FUNCTION") == SERVO_FUNCTION_GRIPPER
+                         for n in range(1, SERVO_OUTPUTS + 1)):
+                problems.append(f"no servo output has the gripper function (set a SERVOn_FUNCTION {SERVO_FUNCTION_GRIPPER})")
+        if link.get_param("FS_GCS_ENABLE") < 1:
+            problems.append("GCS failsafe off (set FS_GCS_ENABLE): a lost link would leave the vehicle flying")
+        fence = mission.safety.geofence
+        if fence is not None:
+            rtl_alt_m = link.get_param("RTL_ALT") / 100.0
+            if rtl_alt_m > fence.ceiling_m - CEILING_CLEARANCE_M:
+                problems.append(f"RTL_ALT {rtl_alt_m:g} m would climb into the {fence.ceiling_m:g} m ceiling "
+                                f"(set RTL_ALT at most {int((fence.ceiling_m - CEILING_CLEARANCE_M) * 100)})")
+        return problems
+
+
+def _param_or_none(link, name: str) -> float | None:
+    """A parameter the autopilot may not have (servo outputs it lacks)."""
+    from flight.errors import VehicleError
+    try:
+        return link.get_param(name)
+    except VehicleError:
+        return None

@@ -1,0 +1,152 @@
+"""Behaviours that fly the vehicle: take-off, fly to a site, hold, grip, land and RTL."""
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from mission import blackboard as bb
+from mission.behaviours.base import Job, MissionBehaviour
+from mission.context import MissionContext
+
+ALTITUDE_TOLERANCE_M = 0.1
+ARRIVAL_TOLERANCE_M = 0.35  # the streamer calls a path done within 0.3 m
+
+
+class Takeoff(MissionBehaviour):
+    """GUIDED, arm, take off; succeeds once the vehicle is within 0.1 m of the altitude."""
+
+    def __init__(self, ctx: MissionContext, altitude_m: float) -> None:
+        super().__init__(f"Take off to {altitude_m:g} m", ctx)
+        self.target_altitude_m = altitude_m
+        self.job: Job | None = None
+
+    def initialise(self) -> None:
+        self.job = Job(self.ctx, self._take_off)
+
+    def _take_off(self) -> None:
+        link = self.ctx.link
+        link.set_mode("GUIDED")
+        link.arm()
+        link.takeoff(self.target_altitude_m)
+
+    def update(self) -> Status:
+        status = self.job.poll("arming and take-off", self)
+        if status is not None:
+            return status
+        altitude_m = self.altitude_m()
+        if altitude_m >= self.target_altitude_m - ALTITUDE_TOLERANCE_M:
+            self.feedback_message = f"at {altitude_m:.2f} m"
+            return Status.SUCCESS
+        self.feedback_message = f"climbing: {altitude_m:.2f} of {self.target_altitude_m:g} m"
+        return Status.RUNNING
+
+
+class FlyTo(MissionBehaviour):
+    """Fly through ``via_ne`` to a site at the mission altitude, streaming setpoints."""
+
+    def __init__(self, ctx: MissionContext, site: str, site_ne: tuple[float, float],
+                 via_ne: tuple[tuple[float, float], ...] = ()) -> None:
+        super().__init__(f"Fly to {site}", ctx)
+        self.site_ne = np.asarray(site_ne, dtype=float)
+        self.via_ne = via_ne
+
+    def initialise(self) -> None:
+        down_m = -self.ctx.mission.vehicle.altitude_m
+        points = [self.position_ned()]
+        points += [np.array([n, e, down_m]) for n, e in self.via_ne]
+        points.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
+        self.ctx.streamer.fly_path(np.array(points), self.ctx.mission.vehicle.speed_mps)
+
+    def update(self) -> Status:
+        done, remaining_m = self.ctx.streamer.progress
+        distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.site_ne))
+        if done and distance_m < ARRIVAL_TOLERANCE_M:
+            self.feedback_message = f"arrived ({distance_m:.2f} m)"
+            return Status.SUCCESS
+        self.feedback_message = f"{distance_m:.1f} m to go"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:  # preempted: do not leave a path streaming
+            self.ctx.stop_flying()
+
+
+class Hold(MissionBehaviour):
+    """Hold position for a time on the mission clock.
+
+    As part of the safe state (``only_if_armed``) it does nothing on the ground.
+    """
+
+    def __init__(self, ctx: MissionContext, seconds: float, *, only_if_armed: bool = False) -> None:
+        super().__init__(f"Hold {seconds:g} s", ctx)
+        self.seconds = seconds
+        self.only_if_armed = only_if_armed
+        self.start_s = 0.0
+
+    def initialise(self) -> None:
+        self.start_s = self.now_s()
+        self.ctx.stop_flying()
+
+    def update(self) -> Status:
+        if self.only_if_armed and not self.read(bb.ARMED, False):
+            self.feedback_message = "on the ground"
+            return Status.SUCCESS
+        left_s = self.seconds - (self.now_s() - self.start_s)
+        if left_s <= 0:
+            self.feedback_message = "held"
+            return Status.SUCCESS
+        self.feedback_message = f"holding, {left_s:.1f} s left"
+        return Status.RUNNING
+
+
+class Grip(MissionBehaviour):
+    """Command the gripper and wait for the autopilot's acknowledgement."""
+
+    def __init__(self, ctx: MissionContext, grab: bool) -> None:
+        super().__init__("Grab" if grab else "Release", ctx, writes=(bb.GRIPPER_HOLDING,))
+        self.grab = grab
+        self.job: Job | None = None
+
+    def initialise(self) -> None:
+        self.job = Job(self.ctx, self.ctx.link.gripper, self.grab)
+
+    def update(self) -> Status:
+        status = self.job.poll("gripper acknowledgement", self)
+        if status is not None:
+            return status
+        self.board.set(bb.GRIPPER_HOLDING, self.grab)
+        self.feedback_message = "grabbed" if self.grab else "released"
+        return Status.SUCCESS
+
+
+class EndFlight(MissionBehaviour):
+    """Switch to RTL or LAND and wait until the vehicle has landed and disarmed.
+
+    On the ground already (a refused preflight, say) there is nothing to do.
+    """
+
+    def __init__(self, ctx: MissionContext, mode: str, name: str | None = None) -> None:
+        assert mode in ("RTL", "LAND")
+        super().__init__(name or ("Return to launch" if mode == "RTL" else "Land"), ctx)
+        self.mode = mode
+        self.job: Job | None = None
+
+    def initialise(self) -> None:
+        self.job = None
+        if not self.read(bb.ARMED, False):
+            return
+        self.ctx.stop_flying()
+        self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
+
+    def update(self) -> Status:
+        if self.job is None:
+            self.feedback_message = "on the ground"
+            return Status.SUCCESS
+        status = self.job.poll(f"{self.mode} acknowledgement", self)
+        if status is not None:
+            return status
+        if not self.read(bb.ARMED, False):
+            self.feedback_message = "landed and disarmed"
+            return Status.SUCCESS
+        self.feedback_message = f"{self.read(bb.MODE)} at {self.altitude_m():.2f} m"
+        return Status.RUNNING

@@ -1,0 +1,97 @@
+"""What the behaviours need besides the blackboard: the vehicle link, the path streamer, the
+planner, the latest camera frame, a worker pool for slow work, and the mission clock.
+
+A tree is built against a context that may have no services yet (``validate`` and ``show``
+build trees without a vehicle); behaviours only touch the services once ticked.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from mission.schema import Mission
+
+
+class MissionClock:
+    """The mission's time: the vehicle's clock while the link lives, wall time scaled after.
+
+    The executive ticks on the vehicle's clock (so a SITL running K times faster than real time
+    speeds the whole mission up). When the link dies the vehicle clock stops; the mission clock
+    then keeps running on the wall clock at the last measured speedup, so that timeouts in the
+    safe state still expire.
+    """
+
+    def __init__(self, vehicle_time_s: Callable[[], float]) -> None:
+        self._vehicle_time_s = vehicle_time_s
+        self._lock = threading.Lock()
+        self._last_vehicle_s: float | None = None
+        self._last_wall_s = time.monotonic()
+        self._offset_s = 0.0
+        self.speedup = 1.0
+
+    def now_s(self) -> float:
+        with self._lock:
+            wall_s = time.monotonic()
+            vehicle_s = self._vehicle_time_s()
+            if self._last_vehicle_s is None:
+                self._last_vehicle_s, self._last_wall_s = vehicle_s, wall_s
+            elif vehicle_s > self._last_vehicle_s:
+                dt_wall = wall_s - self._last_wall_s
+                if dt_wall > 0.02:  # measure the speedup over spans long enough to be meaningful
+                    self.speedup = max(0.1, (vehicle_s - self._last_vehicle_s) / dt_wall)
+                    self._last_vehicle_s, self._last_wall_s = vehicle_s, wall_s
+            elif wall_s - self._last_wall_s > 1.0:
+                # the vehicle clock has stalled (link lost): run on, on the wall clock
+                self._offset_s += (wall_s - self._last_wall_s) * self.speedup
+                self._last_wall_s = wall_s
+            return vehicle_s + self._offset_s
+
+
+@dataclass
+class Frame:
+    """The latest camera frame the perception saw, with the camera pose it was taken at."""
+
+    rgb: np.ndarray
+    depth_m: np.ndarray | None
+    pose: Any                      # perception.camera.CameraPose
+    time_s: float
+    target_px: dict[str, np.ndarray] = field(default_factory=dict)  # role -> detection box bottom centre
+
+
+@dataclass
+class MissionContext:
+    mission: Mission
+    link: Any = None               # flight.link.VehicleLink
+    streamer: Any = None           # flight.setpoints.PathStreamer
+    planner: Any = None            # planner.api.Planner
+    intrinsics: Any = None         # perception.camera.CameraIntrinsics of the frames
+    clock: MissionClock | None = None
+    latest_frame: Frame | None = None
+    workers: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(
+        max_workers=2, thread_name_prefix="mission-work"))
+    events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
+
+    def now_s(self) -> float:
+        return self.clock.now_s() if self.clock is not None else 0.0
+
+    def stop_flying(self) -> None:
+        """Stop streaming the path and hold; never raises (it runs while things go wrong)."""
+        if self.streamer is None:
+            return
+        try:
+            self.streamer.stop()
+        except Exception as error:  # a dead link cannot take the hold setpoint: the failsafe will act
+            logging.getLogger(__name__).warning("could not hold: %s", error)
+
+    def submit(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Future:
+        """Run slow work (commands that wait for acks, planning) beside the tree."""
+        return self.workers.submit(fn, *args, **kwargs)
+
+    def record(self, **event: Any) -> None:
+        self.events.append({"time_s": round(self.now_s(), 3), **event})

@@ -1,0 +1,219 @@
+"""The executive loop: tick the mission's tree at 10 Hz on the vehicle's clock.
+
+Each tick it copies the vehicle's telemetry onto the blackboard, hands the pose to the
+perception loop and posts its latest targets, ticks the tree, and writes the tick to
+``tree.jsonl``. It ends when the tree does (the mission flown, or the safe state reached), on
+SIGINT/SIGTERM (the vehicle is sent to RTL or LAND first), or when ``max_duration_s`` runs out.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import signal
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from mission import blackboard as bb
+from mission.context import MissionClock, MissionContext
+from mission.geometry import horizontal_distance_m
+from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, write_summary
+from mission.tree import FLY_NAME, build_tree
+
+log = logging.getLogger(__name__)
+
+TICK_PERIOD_S = 0.1
+
+OUTCOME_SUCCEEDED = "succeeded"
+OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
+OUTCOME_INTERRUPTED = "interrupted"  # SIGINT/SIGTERM or out of time
+OUTCOME_LINK_LOST = "link lost"
+
+
+@dataclass
+class GroundTruth:
+    """What only a simulator knows: where the vehicle and each person really are."""
+
+    vehicle_ned: Callable[[], np.ndarray]
+    people_ned: Callable[[float], dict[str, np.ndarray]]   # name -> position at a world time
+    closest_m: dict[str, float] = field(default_factory=dict)
+
+    def observe(self, t_s: float) -> None:
+        vehicle_ned = self.vehicle_ned()
+        for name, person_ned in self.people_ned(t_s).items():
+            distance_m = horizontal_distance_m(vehicle_ned, person_ned)
+            self.closest_m[name] = min(self.closest_m.get(name, math.inf), distance_m)
+
+
+class Executive:
+    def __init__(self, ctx: MissionContext, log_dir: Path, *, perception: Any = None,
+                 ground_truth: GroundTruth | None = None, max_duration_s: float = 1800.0,
+                 progress: Callable[[str], None] | None = None) -> None:
+        self.ctx = ctx
+        self.log_dir = Path(log_dir)
+        self.perception = perception
+        self.ground_truth = ground_truth
+        self.max_duration_s = max_duration_s
+        self.progress = progress
+        self._interrupted = threading.Event()
+        self.tick_durations_s: list[float] = []
+
+    def interrupt(self) -> None:
+        """Ask the loop to stop at the next tick and bring the vehicle to a safe state."""
+        self._interrupted.set()
+
+    def run(self) -> dict:
+        """Fly the mission; returns the summary (also written to ``summary.json``)."""
+        ctx = self.ctx
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        (self.log_dir / MISSION_FILE).write_text(ctx.mission.text, encoding="utf-8")
+        py_trees.blackboard.Blackboard.clear()
+        ctx.clock = ctx.clock or MissionClock(ctx.link.vehicle_time_s)
+        writer = py_trees.blackboard.Client(name="Executive")
+        for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED):
+            writer.register_key(key=key, access=Access.WRITE)
+        writer.set(bb.SAFETY_TRIPPED, None)
+        writer.set(bb.LOOK_FOR, None)
+        root = build_tree(ctx.mission, ctx)
+        fly = next(node for node in root.children if node.name == FLY_NAME)
+        tree_log = TreeLog(self.log_dir / TREE_LOG, root)
+        previous_board: dict = {}
+        start_s = ctx.now_s()
+        wall_start_s = time.monotonic()
+        next_tick_s = start_s
+        tick = 0
+        outcome = None
+        restore = self._install_signal_handlers()
+        try:
+            while True:
+                now_s = self._wait_until(next_tick_s)
+                next_tick_s = max(next_tick_s + TICK_PERIOD_S, now_s)
+                if self._interrupted.is_set() or now_s - start_s > self.max_duration_s:
+                    outcome = OUTCOME_INTERRUPTED
+                    break
+                began = time.perf_counter()
+                self._post_vehicle_state(writer, now_s)
+                self._post_perception(writer, now_s)
+                ticked = {node.id for node in root.tick()}
+                duration_s = time.perf_counter() - began
+                self.tick_durations_s.append(duration_s)
+                board = bb.snapshot()
+                tree_log.write(now_s, tick, duration_s, ticked, bb.changed_keys(previous_board, board))
+                previous_board = board
+                if self.ground_truth is not None:
+                    self.ground_truth.observe(now_s)
+                if self.progress is not None and tick % 10 == 0:
+                    self.progress(self._progress_line(now_s - start_s, writer))
+                tick += 1
+                if root.status in (Status.SUCCESS, Status.FAILURE):
+                    break
+        finally:
+            restore()
+            tree_log.close()
+        if outcome == OUTCOME_INTERRUPTED:
+            root.stop(Status.INVALID)
+            self._make_safe()
+        elif fly.status == Status.SUCCESS:
+            outcome = OUTCOME_SUCCEEDED
+        elif writer.get(bb.SAFETY_TRIPPED) == "vehicle link lost":
+            outcome = OUTCOME_LINK_LOST
+        else:
+            outcome = OUTCOME_ABORTED
+        summary = self._summary(outcome, ctx.now_s() - start_s, time.monotonic() - wall_start_s, tick,
+                                writer.get(bb.SAFETY_TRIPPED))
+        write_summary(self.log_dir / SUMMARY, summary)
+        return summary
+
+    # --- one tick ---------------------------------------------------------------------------------
+
+    def _wait_until(self, tick_s: float) -> float:
+        """Sleep (briefly, on the wall clock) until the mission clock reaches ``tick_s``."""
+        while True:
+            now_s = self.ctx.now_s()
+            if now_s >= tick_s or self._interrupted.is_set():
+                return now_s
+            speedup = self.ctx.clock.speedup if self.ctx.clock is not None else 1.0
+            time.sleep(min(0.02, max(0.0005, (tick_s - now_s) / max(speedup, 1.0))))
+
+    def _post_vehicle_state(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
+        link = self.ctx.link
+        telemetry = link.telemetry
+        writer.set(bb.TIME_S, now_s)
+        writer.set(bb.POSITION_NED, [float(v) for v in telemetry.position_ned])
+        writer.set(bb.VELOCITY_NED, [float(v) for v in telemetry.velocity_ned])
+        writer.set(bb.YAW_RAD, float(telemetry.yaw_rad))
+        battery_pct = telemetry.battery_remaining_pct
+        writer.set(bb.BATTERY_PCT, None if not np.isfinite(battery_pct) else float(battery_pct))
+        writer.set(bb.MODE, telemetry.mode)
+        writer.set(bb.ARMED, bool(telemetry.armed))
+        writer.set(bb.LINK_OK, not link.link_lost)
+        writer.set(bb.POSITION_OK, bool(telemetry.position_ok))
+
+    def _post_perception(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
+        if self.perception is None:
+            return
+        result = self.perception.offer(self.ctx.link.telemetry, now_s, writer.get(bb.LOOK_FOR))
+        if result is None:
+            return
+        self.ctx.latest_frame = result.frame
+        for role, target in result.targets.items():
+            key = bb.target_key(role)
+            if not writer.is_registered(key=key):
+                writer.register_key(key=key, access=Access.WRITE)
+            writer.set(key, target)
+
+    def _progress_line(self, elapsed_s: float, writer: py_trees.blackboard.Client) -> str:
+        step = py_trees.blackboard.Blackboard.storage.get(bb.STEP) or "preflight"
+        n, e, d = writer.get(bb.POSITION_NED)
+        return f"t={elapsed_s:6.1f} s  {step:<40.40}  at ({n:5.1f}, {e:5.1f}, {-d:4.1f} m)  {writer.get(bb.MODE)}"
+
+    # --- the end ----------------------------------------------------------------------------------
+
+    def _make_safe(self) -> None:
+        """Interrupted mid-flight: stop the path and leave it to the autopilot's RTL or LAND."""
+        ctx = self.ctx
+        ctx.stop_flying()
+        try:
+            if ctx.link.telemetry.armed:
+                (ctx.link.rtl if ctx.mission.safety.on_fault == "rtl" else ctx.link.land)()
+        except Exception as error:  # the autopilot's own failsafe is what is left
+            log.warning("could not command the safe state: %s", error)
+
+    def _summary(self, outcome: str, duration_s: float, wall_s: float, ticks: int, safety: str | None) -> dict:
+        steps = [e for e in self.ctx.events if e["event"] == "step"]
+        durations_ms = np.array(self.tick_durations_s) * 1000.0 if self.tick_durations_s else np.zeros(1)
+        summary = {
+            "mission": self.ctx.mission.name,
+            "outcome": outcome,
+            "reason": safety or next((s["message"] for s in steps if s["result"] == "failed"), None),
+            "duration_s": duration_s,
+            "wall_s": wall_s,
+            "ticks": ticks,
+            "tick_ms": {"median": float(np.median(durations_ms)), "p99": float(np.percentile(durations_ms, 99))},
+            "steps": steps,
+            "plans": [e for e in self.ctx.events if e["event"] == "plan"],
+            "safety_events": [e for e in self.ctx.events if e["event"] == "safety"],
+            "frames_perceived": getattr(self.perception, "frames", 0),
+        }
+        if self.ground_truth is not None:
+            summary["closest_horizontal_approach_m"] = dict(self.ground_truth.closest_m)
+        return summary
+
+    def _install_signal_handlers(self) -> Callable[[], None]:
+        """SIGINT/SIGTERM end the loop at the next tick (only from the main thread)."""
+        if threading.current_thread() is not threading.main_thread():
+            return lambda: None
+        previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+        for sig in previous:
+            signal.signal(sig, lambda signum, frame: self.interrupt())
+
+        def restore() -> None:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        return restore

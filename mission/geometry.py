@@ -1,0 +1,52 @@
+"""Small geometry on the floor plane (north, east) that the approach and search share."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def horizontal_distance_m(a_ned: np.ndarray, b_ned: np.ndarray) -> float:
+    return float(np.linalg.norm(np.asarray(a_ned, dtype=float)[:2] - np.asarray(b_ned, dtype=float)[:2]))
+
+
+def yaw_towards_rad(from_ned: np.ndarray, to_ned: np.ndarray) -> float:
+    """The heading (radians, 0 = north, clockwise) that faces ``to_ned`` from ``from_ned``."""
+    d_north, d_east = (np.asarray(to_ned, dtype=float) - np.asarray(from_ned, dtype=float))[:2]
+    return math.atan2(d_east, d_north)
+
+
+def standoff_point_ned(goal_ned: np.ndarray, from_ned: np.ndarray, standoff_m: float) -> np.ndarray:
+    """The point ``standoff_m`` from the goal (horizontally) on the line towards ``from_ned``,
+    at ``from_ned``'s height."""
+    goal_ned = np.asarray(goal_ned, dtype=float)
+    from_ned = np.asarray(from_ned, dtype=float)
+    away_ne = from_ned[:2] - goal_ned[:2]
+    norm = float(np.linalg.norm(away_ne))
+    direction_ne = away_ne / norm if norm > 1e-6 else np.array([-1.0, 0.0])
+    point_ne = goal_ned[:2] + direction_ne * standoff_m
+    return np.array([point_ne[0], point_ne[1], from_ned[2]])
+
+
+def trim_to_standoff(path_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float) -> np.ndarray:
+    """The path up to where it first comes within ``standoff_m`` of the goal (horizontally),
+    ending exactly on that circle; a path that never gets so close gets the stand-off point
+    appended, on the line from its last point to the goal."""
+    path_ned = np.asarray(path_ned, dtype=float)
+    goal_ne = np.asarray(goal_ned, dtype=float)[:2]
+    kept = [path_ned[0]]
+    if np.linalg.norm(path_ned[0, :2] - goal_ne) <= standoff_m:
+        return np.array([path_ned[0], standoff_point_ned(goal_ned, path_ned[0], standoff_m)])
+    for a, b in zip(path_ned[:-1], path_ned[1:]):
+        if np.linalg.norm(b[:2] - goal_ne) > standoff_m:
+            kept.append(b)
+            continue
+        # where segment a→b enters the circle: solve |a + s (b - a) - goal| = standoff for s in [0, 1]
+        d = b[:2] - a[:2]
+        f = a[:2] - goal_ne
+        qa, qb, qc = float(d @ d), 2.0 * float(f @ d), float(f @ f) - standoff_m ** 2
+        s = (-qb - math.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa) if qa > 0 else 0.0
+        kept.append(a + np.clip(s, 0.0, 1.0) * (b - a))
+        return np.array(kept)
+    kept.append(standoff_point_ned(goal_ned, path_ned[-1], standoff_m))
+    return np.array(kept)

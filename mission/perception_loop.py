@@ -1,0 +1,113 @@
+"""Perception beside the tree: frame at the reported pose → detect → pick the target → track.
+
+Each tick the executive offers the latest telemetry; when the previous frame's work is done
+the next one starts on the perception worker, so a slow detector lowers the perception rate
+but never the tick rate. Results come back as plain per-role target states for the blackboard.
+"""
+from __future__ import annotations
+
+import logging
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from mission.context import Frame
+from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from perception.target import GoalConfig, select_target
+from perception.tracker import GoalTracker, TrackerConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Capture:
+    """One camera frame; ``people`` is the simulator's ground truth (None on a real camera)."""
+
+    rgb: np.ndarray
+    depth_m: np.ndarray | None
+    people: Any = None
+
+
+# (camera pose, vehicle time) -> Capture
+CaptureFn = Callable[[Any, float], Capture]
+
+
+@dataclass
+class PerceptionResult:
+    frame: Frame
+    targets: dict[str, dict]      # role -> {"state", "goal_ned", "last_seen_s"}
+    detections: int
+
+
+class PerceptionLoop:
+    def __init__(self, capture: CaptureFn, detector: Any, intrinsics: CameraIntrinsics, *,
+                 mount: CameraMount = CameraMount(), confidence_min: float = 0.4,
+                 coast_s: float = 8.0, match_radius_m: float = 4.0) -> None:
+        self.capture = capture
+        self.detector = detector
+        self.intrinsics = intrinsics
+        self.mount = mount
+        self.confidence_min = confidence_min
+        self.goal_config = GoalConfig(site_radius_m=match_radius_m)
+        self.tracker_config = TrackerConfig(coast_limit_s=coast_s)
+        self.trackers: dict[str, GoalTracker] = {}
+        self.last_seen_s: dict[str, float] = {}
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
+        self._future: Future | None = None
+        self.frames = 0
+
+    def offer(self, telemetry: Any, t_s: float, look_for: dict | None) -> PerceptionResult | None:
+        """Start work on a new frame if the last one is done; return the last one's result."""
+        result = None
+        if self._future is not None:
+            if not self._future.done():
+                return None
+            future, self._future = self._future, None
+            error = future.exception()
+            if error is not None:
+                log.warning("perception failed: %s", error)
+            else:
+                result = future.result()
+        self._future = self._worker.submit(self._perceive, telemetry, t_s, dict(look_for) if look_for else None)
+        return result
+
+    def close(self) -> None:
+        self._worker.shutdown(wait=True, cancel_futures=True)
+
+    def _perceive(self, telemetry: Any, t_s: float, look_for: dict | None) -> PerceptionResult:
+        pose = camera_pose_from_vehicle(telemetry.position_ned, telemetry.roll_rad, telemetry.pitch_rad,
+                                        telemetry.yaw_rad, self.mount)
+        shot = self.capture(pose, t_s)
+        if shot.people is not None and hasattr(self.detector, "set_ground_truth"):
+            self.detector.set_ground_truth(shot.people)
+        detections = [d for d in self.detector.detect(shot.rgb) if d.confidence >= self.confidence_min]
+        frame = Frame(shot.rgb, shot.depth_m, pose, t_s)
+        if look_for is not None:
+            self._track(look_for, detections, frame)
+        self.frames += 1
+        return PerceptionResult(frame, {role: self._target_state(role, t_s) for role in self.trackers},
+                                len(detections))
+
+    def _track(self, look_for: dict, detections: list, frame: Frame) -> None:
+        role = look_for["role"]
+        tracker = self.trackers.setdefault(role, GoalTracker(self.tracker_config))
+        live = tracker.state_at(frame.time_s) != "lost"
+        track_ne = tracker.position_ne if live else None
+        near_ned = np.array([*look_for["near_ne"], 0.0])
+        estimate = select_target(detections, frame.depth_m, self.intrinsics, frame.pose,
+                                 expected_ned=near_ned, track_ne=track_ne, config=self.goal_config)
+        if estimate is None:
+            tracker.predict(frame.time_s)
+            return
+        if tracker.update(estimate.goal_ne, frame.time_s) in ("started", "accepted"):
+            self.last_seen_s[role] = frame.time_s
+            frame.target_px[role] = estimate.goal_px
+
+    def _target_state(self, role: str, t_s: float) -> dict:
+        if role not in self.last_seen_s:
+            return {"state": "unseen", "goal_ned": None, "last_seen_s": None}
+        tracker = self.trackers[role]
+        return {"state": tracker.state_at(t_s), "goal_ned": [*tracker.position_ne.tolist(), 0.0],
+                "last_seen_s": self.last_seen_s[role]}

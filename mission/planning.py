@@ -1,0 +1,79 @@
+"""From the latest camera frame and a tracked goal to the waypoints of an approach.
+
+The start pixel is the nearest floor point straight ahead that the camera sees (the bottom
+centre of the image); the goal pixel is where the person stands on the floor. The planner's
+pixel path is projected to the floor (depth where it shows the floor, else the floor plane),
+flown at the mission altitude, preceded by the short leg from the vehicle to the start point
+and cut where it reaches the stand-off circle around the person.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mission.context import Frame
+from mission.geometry import trim_to_standoff
+from perception.camera import CameraIntrinsics, world_to_pixel
+
+log = logging.getLogger(__name__)
+
+VEHICLE_CLEARANCE_M = 0.3
+GRID_RESOLUTION_M = 0.1
+
+
+@dataclass(frozen=True)
+class ApproachPlan:
+    waypoints_ned: np.ndarray    # N×3, the vehicle's position first, the stand-off point last
+    source: str                  # 'diffusion', 'astar', or 'direct' (the goal is out of view)
+    goal_ned: np.ndarray         # the goal the plan was made for
+    duration_s: float = 0.0
+
+
+class ApproachPlanner:
+    """Plans with the diffusion model or A* on the floor the depth image shows."""
+
+    def __init__(self, kind: str, intrinsics: CameraIntrinsics, *, sampling_steps: int | None = None) -> None:
+        self.kind = kind
+        self.intrinsics = intrinsics
+        self._diffusion: Any = None
+        if kind == "diffusion":
+            from planner.api import Planner
+            kwargs = {} if sampling_steps is None else {"steps": sampling_steps}
+            self._diffusion = Planner.from_weights(**kwargs)
+
+    def plan(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
+             altitude_m: float) -> ApproachPlan:
+        from planner.depth_astar import CameraView, astar_on_depth_px
+        from planner.project import pixels_to_floor_ned
+
+        vehicle_ned = np.asarray(vehicle_ned, dtype=float)
+        goal_ned = np.asarray(goal_ned, dtype=float)
+        direct = ApproachPlan(trim_to_standoff(np.array([vehicle_ned, goal_ned]), goal_ned, standoff_m),
+                              "direct", goal_ned)
+        intr = self.intrinsics
+        goal_px, goal_depth = world_to_pixel(np.array([[goal_ned[0], goal_ned[1], 0.0]]), intr, frame.pose)
+        goal_px = goal_px[0]
+        if not (goal_depth[0] > 0 and 0 <= goal_px[0] < intr.width and 0 <= goal_px[1] < intr.height):
+            return direct
+        start_px = np.array([intr.width / 2.0, intr.height - 1.0])
+        view = CameraView(intr, frame.pose)
+        if self._diffusion is not None:
+            plan = self._diffusion.plan(frame.rgb, start_px, goal_px, depth_m=frame.depth_m, view=view)
+            path_px, source, duration_s = plan.path_px, plan.source, plan.duration_s
+        else:
+            path_px = (astar_on_depth_px(frame.depth_m, view, start_px, goal_px, VEHICLE_CLEARANCE_M,
+                                         GRID_RESOLUTION_M) if frame.depth_m is not None else None)
+            source, duration_s = "astar", 0.0
+        if path_px is None or len(path_px) < 2:
+            log.info("no %s path to the goal pixel %s: flying direct", self.kind, np.round(goal_px, 1))
+            return direct
+        floor_ned = pixels_to_floor_ned(path_px, intr, frame.pose, frame.depth_m)
+        floor_ned = floor_ned[np.isfinite(floor_ned).all(axis=1)]
+        if len(floor_ned) < 2:
+            return direct
+        floor_ned[:, 2] = -altitude_m
+        path_ned = np.vstack([vehicle_ned, floor_ned])
+        return ApproachPlan(trim_to_standoff(path_ned, goal_ned, standoff_m), source, goal_ned, duration_s)

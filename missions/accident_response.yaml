@@ -1,0 +1,32 @@
+# Handover: fetch a first-aid kit from the doctor at the hospital and bring it to the victim.
+name: accident_response
+world: worlds/accident_response.yaml     # the dry run's simulated hall
+vehicle:
+  altitude_m: 1.5
+  speed_mps: 0.3
+safety:
+  standoff_m: 1.0
+  max_speed_mps: 1.0
+  min_battery_pct: 30
+  link_timeout_s: 2.0
+  # geofence: the world's arena (give north_min_m ... ceiling_m to fence a real flight)
+planner:
+  kind: astar
+  replan_period_s: 2.0
+perception:
+  detector: oracle
+  confidence_min: 0.4
+  coast_s: 8.0
+steps:
+  - takeoff
+  - goto: hospital
+  - find: {role: doctor, near: hospital, timeout_s: 60}
+  - approach: {target: doctor}
+  - grip: grab
+  # around the partition wall and the pillars between the two sites
+  - goto: {site: accident, via: [[11.0, -5.0], [15.0, -7.0], [19.0, -3.0]]}
+  - find: {role: victim, near: accident, timeout_s: 60}
+  - approach: {target: victim}
+  - grip: release
+  - goto: {site: home, via: [[19.0, -3.0], [15.0, -7.0], [11.0, -5.0]]}
+  - rtl

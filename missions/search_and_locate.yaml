@@ -1,0 +1,23 @@
+# Find a victim half hidden behind a hedge in a yard; they walk off behind a bush while the
+# vehicle closes in: it coasts on the last known goal and picks them up again on the far side.
+name: search_and_locate
+world: worlds/search_and_locate.yaml
+vehicle:
+  altitude_m: 1.5
+  speed_mps: 0.3
+safety:
+  standoff_m: 1.0
+  min_battery_pct: 30
+planner:
+  kind: astar
+  replan_period_s: 2.0
+perception:
+  detector: oracle
+  coast_s: 8.0
+steps:
+  - takeoff
+  - goto: {site: search_area, via: [[5.0, -0.5]]}
+  - find: {role: victim, near: search_area, timeout_s: 90}
+  - approach: {target: victim, timeout_s: 180}
+  - hold: 2
+  - rtl
