@@ -1,0 +1,89 @@
+"""Per-frame latency of people detection at 640×480, printed as a Markdown table.
+
+``python bench/detector_latency.py [--frames N]`` times :class:`YoloOnnxDetector` on a
+YOLO11n-shaped network with random weights (see ``bench/yolo11n_shaped.py``): letterbox,
+OpenCV DNN inference and decoding (score filter, NMS, mapping back) per frame, and the whole
+``detect()`` call. It first checks that OpenCV runs the graph as PyTorch does.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from perception.detectors import YoloOnnxDetector  # noqa: E402
+from perception.detectors.letterbox import letterbox  # noqa: E402
+from yolo11n_shaped import build_yolo11n_shaped, export_onnx  # noqa: E402
+
+WIDTH, HEIGHT = 640, 480
+
+
+def time_ms(call: Callable[[], object], frames: int, warm_up: int = 3) -> np.ndarray:
+    """Wall time of each of ``frames`` calls after ``warm_up`` untimed ones, in milliseconds."""
+    for _ in range(warm_up):
+        call()
+    times = []
+    for _ in range(frames):
+        start = time.perf_counter()
+        call()
+        times.append((time.perf_counter() - start) * 1e3)
+    return np.array(times)
+
+
+def row(what: str, times_ms: np.ndarray) -> str:
+    return f"| {what} | {np.median(times_ms):.1f} | {np.percentile(times_ms, 90):.1f} |"
+
+
+def bench_input_size(model: torch.nn.Module, rgb: np.ndarray, size: int, frames: int) -> list[str]:
+    """Table rows for one network input size, after checking OpenCV against PyTorch."""
+    with tempfile.TemporaryDirectory() as folder:
+        model_path = export_onnx(model, Path(folder) / "yolo11n_shaped.onnx", input_size=size)
+        detector = YoloOnnxDetector(model_path, input_size=size)
+        net = cv2.dnn.readNetFromONNX(str(model_path))  # the same network, to time inference alone
+    image, geometry = letterbox(rgb, size)
+    blob = cv2.dnn.blobFromImage(image, scalefactor=1.0 / 255.0)
+
+    def forward() -> np.ndarray:
+        net.setInput(blob)
+        return net.forward()
+
+    output = forward()
+    with torch.no_grad():
+        reference = model(torch.from_numpy(blob)).numpy()
+    box_error_px = float(np.abs(output[0, :4] - reference[0, :4]).max())
+    print(f"input {size}: cv2.dnn against PyTorch on the same input, max |Δ| {box_error_px:.2g} px in boxes")
+    return [
+        row(f"{size}: letterbox {WIDTH}×{HEIGHT} → {size}×{size}", time_ms(lambda: letterbox(rgb, size), frames)),
+        row(f"{size}: inference (cv2.dnn forward)", time_ms(forward, frames)),
+        row(f"{size}: decode (filter, NMS, map back)", time_ms(lambda: detector.decode(output, geometry), frames)),
+        row(f"{size}: detect() total", time_ms(lambda: detector.detect(rgb), frames)),
+    ]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=50)
+    args = parser.parse_args()
+
+    rgb = np.random.default_rng(0).integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8)
+    model = build_yolo11n_shaped()
+    print(f"OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads, {args.frames} frames of {WIDTH}×{HEIGHT}")
+    rows = [line for size in (640, 320) for line in bench_input_size(model, rgb, size, args.frames)]
+    print("\n| input: stage (per frame) | median ms | p90 ms |")
+    print("|---|---|---|")
+    print("\n".join(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
