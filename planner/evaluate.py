@@ -35,6 +35,7 @@ from planner.weights import DEFAULT_WEIGHTS_PT, load_unet
 MAX_GAP_PX = 3
 GAP_PROBABILITY = 0.3
 IOU_THRESHOLD = 0.5
+WARM_UP_PLANS = 3
 
 
 @dataclass
@@ -107,6 +108,9 @@ def run_planner(planner: Planner, samples: dict[str, np.ndarray], indices: list[
                 timed: bool) -> MethodResult:
     """Plans for each sample at batch 1 through ``Planner.plan`` (the runtime path)."""
     result = MethodResult([], [], [], [])
+    if timed and indices:  # the first calls pay for allocation and kernel selection
+        for _ in range(WARM_UP_PLANS):
+            planner.plan(samples["rgb"][indices[0]], samples["start_px"][indices[0]], samples["goal_px"][indices[0]])
     for i in indices:
         began = time.perf_counter()
         plan = planner.plan(samples["rgb"][i], samples["start_px"][i], samples["goal_px"][i])

@@ -74,11 +74,12 @@ class SelfAttention(nn.Module):
         self.norm = nn.GroupNorm(min(groups, channels), channels)
         self.qkv = nn.Conv2d(channels, 3 * channels, 1)
         self.out = nn.Conv2d(channels, channels, 1)
+        self.scale = channels ** -0.5
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, c, h, w = x.shape
         q, k, v = self.qkv(self.norm(x)).reshape(b, 3, c, h * w).unbind(1)
-        weights = torch.softmax(torch.matmul(q.transpose(1, 2), k) / math.sqrt(c), dim=-1)
+        weights = torch.softmax(torch.matmul(q.transpose(1, 2), k) * self.scale, dim=-1)
         attended = torch.matmul(v, weights.transpose(1, 2)).reshape(b, c, h, w)
         return x + self.out(attended)
 
@@ -123,10 +124,9 @@ class ConditionalUNet(nn.Module):
                 h = self.downsamples[level](h)
         h = self.mid_block2(self.mid_attention(self.mid_block1(h, emb)), emb)
         for level, block in enumerate(self.up_blocks):
-            skip = skips.pop()
-            if h.shape[-1] != skip.shape[-1]:
+            if level > 0:  # the first up block works at the middle's resolution
                 h = F.interpolate(h, scale_factor=2.0, mode="nearest")
-            h = block(torch.cat([h, skip], dim=1), emb)
+            h = block(torch.cat([h, skips.pop()], dim=1), emb)
         return self.head(h)
 
     def predict_x0(self, x_t: torch.Tensor, condition: torch.Tensor, t: torch.Tensor,

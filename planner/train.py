@@ -199,7 +199,7 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             optimizer.step()
             ema.update(model)
             step += 1
-            running += float(loss)
+            running += loss.item()
             bar.set_postfix(loss=f"{running / (batch_index + 1):.4f}")
         if rank != 0:
             continue

@@ -1,0 +1,70 @@
+"""Projection to the floor, obstacles from depth, and the A* fallback when a plan would collide."""
+import numpy as np
+
+from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle, world_to_pixel
+from planner.api import Planner
+from planner.depth_astar import CameraView, depth_floor_grid
+from planner.masks import mask_x0, to_diffusion
+from planner.project import collides, floor_grid_from_depth, pixels_to_floor_ned
+
+INTRINSICS = CameraIntrinsics.d455(160, 120)
+POSE = camera_pose_from_vehicle(np.array([0.0, 0.0, -2.0]), 0.0, 0.0, 0.0, CameraMount())
+VIEW = CameraView(INTRINSICS, POSE)
+WALL_NORTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M = 4.0, 1.0, 2.5
+
+
+def _depth(with_wall: bool) -> np.ndarray:
+    """Analytic z-depth of the floor, and of a wall facing the camera across the straight line."""
+    v, u = np.mgrid[0:INTRINSICS.height, 0:INTRINSICS.width]
+    rays_cam = INTRINSICS.rays_cam(np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1))
+    rays = rays_cam @ POSE.world_from_camera.T
+    origin = POSE.position_ned
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_floor = np.where(rays[:, 2] > 0, -origin[2] / rays[:, 2], np.inf)
+        t_wall = (WALL_NORTH_M - origin[0]) / rays[:, 0]
+    hit = origin + rays * t_wall[:, None]
+    on_wall = with_wall & (t_wall > 0) & (np.abs(hit[:, 1]) < WALL_HALF_WIDTH_M) & (-hit[:, 2] < WALL_HEIGHT_M)
+    depth = np.where(on_wall & (t_wall < t_floor), t_wall, t_floor)
+    return np.where(np.isfinite(depth), depth, 0.0).reshape(INTRINSICS.height, INTRINSICS.width).astype(np.float32)
+
+
+START_PX = np.array([80.0, 119.5])
+GOAL_PX = world_to_pixel(np.array([[7.0, 0.0, 0.0]]), INTRINSICS, POSE)[0][0]
+
+
+def _straight_line_denoiser(x_t, condition, t):
+    """A stand-in network that always draws the straight line start → goal (through the wall)."""
+    s, g = START_PX * 64 / [160, 120], GOAL_PX * 64 / [160, 120]
+    return to_diffusion(mask_x0(s, g, np.stack([s, g]))[None]).expand(x_t.shape[0], -1, -1, -1)
+
+
+def test_floor_points_of_floor_pixels_match_with_and_without_depth():
+    uv = np.array([[80.0, 100.0], [40.0, 90.0]])
+    plane = pixels_to_floor_ned(uv, INTRINSICS, POSE)
+    with_depth = pixels_to_floor_ned(uv, INTRINSICS, POSE, _depth(False))
+    assert np.allclose(plane, with_depth, atol=0.1) and np.allclose(plane[:, 2], 0.0)
+
+
+def test_depth_shows_the_wall_on_the_floor_grid():
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    goal_ne = np.array([7.0, 0.0])
+    grid = depth_floor_grid(_depth(True), VIEW, start_ne, goal_ne, clearance_m=0.3, resolution_m=0.1)
+    assert grid.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
+    assert not grid.blocked_at(np.array([[2.0, 0.0], [7.0, 0.0]])).any()
+    assert collides(np.array([start_ne, goal_ne]), grid)
+    empty = floor_grid_from_depth(_depth(False), INTRINSICS, POSE, grid, 0.3)
+    assert not empty.occupied.any()
+
+
+def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
+    planner = Planner(_straight_line_denoiser, 100, steps=2)
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    clear = planner.plan(rgb, START_PX, GOAL_PX, _depth(False), VIEW)
+    assert clear.source == "diffusion" and clear.collision_free is True
+    blocked = planner.plan(rgb, START_PX, GOAL_PX, _depth(True), VIEW)
+    assert blocked.source == "astar" and blocked.collision_free is True
+    floor_ne = pixels_to_floor_ned(blocked.path_px, INTRINSICS, POSE)[:, :2]
+    assert np.abs(floor_ne[:, 1]).max() > WALL_HALF_WIDTH_M  # it went round the wall
+    assert np.allclose(blocked.path_px[0], START_PX, atol=0.5)
+    no_check = planner.plan(rgb, START_PX, GOAL_PX)
+    assert no_check.collision_free is None and np.allclose(no_check.path_px[-1], GOAL_PX)
