@@ -59,7 +59,6 @@ class PathStreamer:
         self._position_ned = np.full(3, np.nan)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.setpoints_sent = 0
 
     # --- commands -------------------------------------------------------------------------------
 
@@ -160,7 +159,6 @@ class PathStreamer:
             yaw_rad = self._yaw_rad
         self.link.send_position_target_ned(
             carrot_ned, yaw_rad=yaw_rad, velocity_ned=velocity_ned if self.velocity_feedforward else None)
-        self.setpoints_sent += 1
 
     def _advance(self, path: Polyline, telemetry: Telemetry) -> np.ndarray:
         """Move the carrot for the vehicle time since the last tick; returns its velocity."""
