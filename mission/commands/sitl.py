@@ -1,0 +1,52 @@
+"""``humandiffusion sitl``: the built-in ArduCopter-like SITL on its own, until Ctrl-C.
+
+Point MAVProxy (``mavproxy.py --master tcp:127.0.0.1:5760``), QGroundControl or a second shell's
+``humandiffusion dry-run --connect`` at it.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import threading
+
+from common.errors import InputError
+
+NAME = "sitl"
+HELP = "run the built-in SITL autopilot (ArduCopter-like MAVLink on loopback) until Ctrl-C"
+
+log = logging.getLogger(__name__)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--world", metavar="W", help="world YAML; the vehicle boots at its home_ned")
+    parser.add_argument("--listen", default="tcpin:127.0.0.1:5760", metavar="URL",
+                        help="tcpin:HOST:PORT (default tcpin:127.0.0.1:5760, port 0 = any free port), "
+                             "udpin:HOST:PORT or udpout:HOST:PORT")
+    parser.add_argument("--speedup", type=float, default=1.0, metavar="K",
+                        help="run the simulated clock K times faster than real time (default 1)")
+    parser.add_argument("--ekf-ready", type=float, default=None, metavar="S",
+                        help="seconds of EKF warm-up before arming is allowed (default 42, as ArduCopter)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from sim.sitl import SitlAutopilot, SitlConfig
+
+    config = SitlConfig()
+    if args.ekf_ready is not None:
+        if args.ekf_ready < 0:
+            raise InputError("must be >= 0", field="--ekf-ready")
+        config.ekf_ready_s = args.ekf_ready
+    home = None
+    if args.world:
+        from sim.world import load_world
+        home = load_world(args.world).home_ned
+    sitl = SitlAutopilot(listen=args.listen, speedup=args.speedup, config=config, world_home=home)
+    sitl.start()
+    print(f"built-in SITL: connect to {sitl.connect_url} (Ctrl-C to stop)", flush=True)
+    try:
+        threading.Event().wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        sitl.stop()
+    return 0
