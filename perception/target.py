@@ -43,7 +43,7 @@ class GoalConfig:
     depth_region_fraction: float = 0.3
     min_valid_depth_fraction: float = 0.25
     depth_range_m: tuple[float, float] = (0.1, 20.0)
-    body_depth_m: float = 0.15
+    body_depth_m: float = 0.10
     floor_down_m: float = 0.0
     track_gate_m: float = 1.5
     site_radius_m: float = 4.0

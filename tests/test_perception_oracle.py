@@ -81,3 +81,19 @@ def test_boxes_are_clipped_to_the_frame():
     oracle = OracleDetector(OracleNoise.perfect(), seed=0)
     (detection,) = oracle.detect(RGB, ground_truth=[Person("edge", np.array([600.0, -20.0, 700.0, 200.0]), 1.0)])
     np.testing.assert_array_equal(detection.box_xyxy_px, [600.0, 0.0, 640.0, 200.0])
+
+
+@dataclass
+class PartlyHiddenPerson(Person):
+    visible_box_xyxy_px: np.ndarray | None = None
+
+
+def test_the_visible_part_of_a_hidden_body_is_the_box():
+    oracle = OracleDetector(OracleNoise.perfect(), seed=0)
+    upper_body = np.array([200.0, 100.0, 260.0, 180.0])
+    people = [PartlyHiddenPerson("behind_hedge", BOX, 0.5, visible_box_xyxy_px=upper_body),
+              PartlyHiddenPerson("in_the_open", BOX + 100, 1.0, visible_box_xyxy_px=None)]
+    boxes = {d.label: d.box_xyxy_px for d in oracle.detect(RGB, ground_truth=people)}
+    np.testing.assert_array_equal(boxes["behind_hedge"], upper_body)
+    np.testing.assert_array_equal(boxes["in_the_open"], BOX + 100)
+

@@ -2,7 +2,9 @@
 
 It stands in for YOLO in dry runs and tests, where the rendered people are not photographs.
 Ground truth is any sequence of objects with ``box_xyxy_px``, ``visible_fraction`` and ``name``
-(the renderer's ``PersonBox``); the simulator itself is not imported.
+(the renderer's ``PersonBox``); the simulator itself is not imported. Where the ground truth
+also has ``visible_box_xyxy_px`` (the part of the body the camera sees), that is the box
+reported: a detector draws what it sees, not the legs hidden behind a hedge.
 """
 from __future__ import annotations
 
@@ -75,7 +77,8 @@ class OracleDetector:
     def _perceive(self, person: GroundTruthBox, width: int, height: int) -> Detection | None:
         noise = self.noise
         visible = float(person.visible_fraction)
-        box = np.asarray(person.box_xyxy_px, dtype=float)
+        visible_box = getattr(person, "visible_box_xyxy_px", None)
+        box = np.asarray(person.box_xyxy_px if visible_box is None else visible_box, dtype=float)
         # Draw every random number whether or not the person is seen, so one person's visibility
         # does not shift the noise another person gets.
         jitter = self._rng.normal(0.0, 1.0, 4) * noise.box_jitter_px
