@@ -72,6 +72,35 @@ def _walk_back(parent: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
     return np.array(cells[::-1], dtype=np.int64)
 
 
+def segment_is_free(blocked: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray) -> bool:
+    """True when the straight segment between two cell centres crosses no blocked cell."""
+    count = int(np.ceil(np.abs(np.asarray(b_rc) - np.asarray(a_rc)).max() * 2)) + 1
+    points = np.asarray(a_rc, float) + (np.asarray(b_rc, float) - a_rc) * np.linspace(0.0, 1.0, count)[:, None]
+    # Check the cells under the segment and its neighbours across the rounding boundary.
+    for offset in (-0.25, 0.25):
+        cells = np.floor(points + 0.5 + offset).astype(int)
+        cells = np.clip(cells, 0, np.array(blocked.shape) - 1)
+        if blocked[cells[:, 0], cells[:, 1]].any():
+            return False
+    return True
+
+
+def shortcut(blocked: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """The taut version of an 8-connected path: greedy line-of-sight shortcuts between its cells.
+
+    A* on a grid only moves in eight directions, so a 30° line comes out as a staircase; the
+    vehicle would fly (and the image would show) the straight line.
+    """
+    cells = np.asarray(cells)
+    taut = [0]
+    while taut[-1] < len(cells) - 1:
+        current, far = taut[-1], len(cells) - 1
+        while far > current + 1 and not segment_is_free(blocked, cells[current], cells[far]):
+            far -= 1
+        taut.append(far)
+    return cells[taut]
+
+
 def path_length(points: np.ndarray) -> float:
     """Sum of segment lengths of a polyline (N×D)."""
     points = np.asarray(points, dtype=float)

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from perception.camera import (CameraIntrinsics, CameraMount, CameraPose, camera_pose_from_vehicle,
                                ray_floor_intersection, world_to_pixel)
-from planner.astar import astar, path_length
+from planner.astar import astar, path_length, shortcut
 from planner.floor_grid import FloorGrid
 from planner.masks import MASK_SIZE_PX, mask_x0, resize_rgb
 
@@ -70,13 +70,22 @@ def start_pixel(intrinsics: CameraIntrinsics) -> np.ndarray:
     return np.array([intrinsics.width / 2.0, intrinsics.height - 0.5])
 
 
-def _floor_grid(world, config: DatasetConfig, altitude_m: float, goal_person) -> FloorGrid:
+def _floor_grid(world, config: DatasetConfig, altitude_m: float, goal_person,
+                cache: dict | None) -> FloorGrid:
     """Obstacles inflated by the clearance, other people by the stand-off (the goal person kept free)."""
+    # The grid depends on the altitude only through which occluders reach it.
+    reaching = tuple(o.height_m > altitude_m - config.clearance_m for o in world.occluders)
+    key = (goal_person.name, reaching)
+    if cache is not None and key in cache:
+        return cache[key]
     others = tuple(p for p in world.people if p is not goal_person)
-    grid = dataclasses.replace(world, people=others).occupancy_grid(config.grid_resolution_m, config.clearance_m,
-                                         config.standoff_m, 0.0, flight_altitude_m=altitude_m)
-    return FloorGrid(np.asarray(grid.occupied, dtype=bool), np.asarray(grid.origin_ne, dtype=float),
-                     float(grid.resolution_m))
+    grid = dataclasses.replace(world, people=others).occupancy_grid(
+        config.grid_resolution_m, config.clearance_m, config.standoff_m, 0.0, flight_altitude_m=altitude_m)
+    floor = FloorGrid(np.asarray(grid.occupied, dtype=bool), np.asarray(grid.origin_ne, dtype=float),
+                      float(grid.resolution_m))
+    if cache is not None:
+        cache[key] = floor
+    return floor
 
 
 def visible_floor(grid: FloorGrid, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
@@ -104,8 +113,12 @@ def _crop_grid(grid: FloorGrid, centre_ne: np.ndarray) -> tuple[np.ndarray, np.n
     return crop, origin
 
 
-def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig) -> dict | None:
-    """One sample of ``world`` at a random pose, or None when this pose gives no usable view."""
+def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
+               grid_cache: dict | None = None) -> dict | None:
+    """One sample of ``world`` at a random pose, or None when this pose gives no usable view.
+
+    ``grid_cache`` (a dict kept per world) saves rebuilding the same floor grid.
+    """
     people = list(world.people)
     if not people:
         return None
@@ -116,7 +129,7 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig)
     bearing = rng.uniform(-math.pi, math.pi)
     vehicle_ned = np.array([feet_ned[0] - distance_m * math.cos(bearing),
                             feet_ned[1] - distance_m * math.sin(bearing), -altitude_m])
-    grid = _floor_grid(world, config, altitude_m, person)
+    grid = _floor_grid(world, config, altitude_m, person, grid_cache)
     if grid.blocked_at(vehicle_ned[:2])[0]:
         return None
     yaw = bearing + rng.uniform(-config.yaw_jitter_rad, config.yaw_jitter_rad)
@@ -135,6 +148,7 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig)
     cells = astar(grid.occupied, tuple(start_rc), tuple(goal_rc), allowed=allowed)
     if cells is None:
         return None
+    cells = shortcut(grid.occupied | ~allowed, cells)
     frame = renderer.render(pose, 0.0)
     seen = [b for b in frame.people if b.name == person.name]
     if not seen or seen[0].visible_fraction < config.min_visible_fraction:
@@ -182,9 +196,9 @@ def _world_samples(args: tuple[DatasetConfig, str, int]) -> list[dict]:
     world = random_world(rng, FAMILIES[world_index % len(FAMILIES)])
     intrinsics = CameraIntrinsics.d455().scaled(config.render_width, config.render_height)
     renderer = Renderer(world, intrinsics=intrinsics, seed=int(rng.integers(2**31)))
-    samples = []
+    samples, grid_cache = [], {}
     for _ in range(SAMPLES_PER_WORLD * config.attempts_per_sample):
-        sample = try_sample(world, renderer, rng, config)
+        sample = try_sample(world, renderer, rng, config, grid_cache)
         if sample is not None:
             sample["family"] = np.int8(world_index % len(FAMILIES))
             samples.append(sample)

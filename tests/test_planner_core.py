@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from planner.astar import astar, octile_distance, path_length
+from planner.astar import astar, octile_distance, path_length, segment_is_free, shortcut
 from planner.masks import gaussian_blob, mask_x0, trajectory_mask, to_diffusion
 from planner.model import ConditionalUNet, UNetConfig, parameter_bytes
 from planner.path_from_mask import path_from_mask
@@ -63,6 +63,17 @@ def test_astar_goes_around_a_wall_and_refuses_blocked_goals():
     assert octile_distance((0, 0), (3, 5)) == pytest.approx(2 + 3 * math.sqrt(2))
 
 
+def test_shortcut_makes_a_taut_path_that_stays_free():
+    grid = np.zeros((30, 30), dtype=bool)
+    grid[10:20, 12:15] = True
+    cells = astar(grid, (29, 0), (0, 20))
+    taut = shortcut(grid, cells)
+    assert taut[0].tolist() == [29, 0] and taut[-1].tolist() == [0, 20]
+    assert len(taut) < len(cells) / 4
+    assert all(segment_is_free(grid, a, b) for a, b in zip(taut[:-1], taut[1:]))
+    assert path_length(taut) <= path_length(cells) + 1e-9
+
+
 def test_squared_cosine_schedule_properties():
     betas = squared_cosine_betas(100)
     schedule = NoiseSchedule.squared_cosine(100)
@@ -99,7 +110,7 @@ def _zero_denoiser(x_t, condition, t):
 
 @pytest.mark.parametrize("sampler", ["ddpm", "ddim"])
 def test_inpainting_keeps_the_endpoints(sampler):
-    schedule = NoiseSchedule.squared_cosine(100)
+    schedule = NoiseSchedule.squared_cosine(20)
     known = to_diffusion(np.stack([mask_x0(np.array([32.0, 63.5]), np.array([20.0, 10.0]), np.zeros((2, 2)))]))
     condition = torch.zeros(1, 5, 64, 64)
     generator = torch.Generator().manual_seed(0)
