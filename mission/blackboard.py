@@ -30,6 +30,7 @@ LOOK_FOR = "/perception/look_for"          # {"role": str, "near_ne": [n, e]} or
 SAFETY_TRIPPED = "/safety/tripped"         # None, or why a guard preempted the mission
 GRIPPER_HOLDING = "/gripper/holding"       # bool
 STEP = "/mission/step"                     # the step now running, "3 find doctor near hospital"
+PLAN = "/planner/plan"                     # the latest approach path: role, source, time_s, goal_ned, waypoints_ned
 
 
 def target_key(role: str) -> str:

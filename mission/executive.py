@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import math
+import shutil
 import signal
 import threading
 import time
@@ -23,7 +24,7 @@ from py_trees.common import Access, Status
 from mission import blackboard as bb
 from mission.context import MissionClock, MissionContext
 from mission.geometry import horizontal_distance_m
-from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, write_summary
+from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
 log = logging.getLogger(__name__)
@@ -73,6 +74,8 @@ class Executive:
         ctx = self.ctx
         self.log_dir.mkdir(parents=True, exist_ok=True)
         (self.log_dir / MISSION_FILE).write_text(ctx.mission.text, encoding="utf-8")
+        if ctx.mission.world_path is not None:  # the world as flown, for ``inspect --plot``
+            shutil.copyfile(ctx.mission.world_path, self.log_dir / WORLD_FILE)
         py_trees.blackboard.Blackboard.clear()
         ctx.clock = ctx.clock or MissionClock(ctx.link.vehicle_time_s)
         writer = py_trees.blackboard.Client(name="Executive")
