@@ -1,9 +1,12 @@
 """Per-frame latency of people detection at 640×480, printed as a Markdown table.
 
 ``python bench/detector_latency.py [--frames N]`` times :class:`YoloOnnxDetector` on a
-YOLO11n-shaped network with random weights (see ``bench/yolo11n_shaped.py``): letterbox,
+YOLO11n-shaped network with random weights (see ``bench/yolo11n_shaped.py``) at input sizes 640
+and 320: letterbox,
 OpenCV DNN inference and decoding (score filter, NMS, mapping back) per frame, and the whole
-``detect()`` call. It first checks that OpenCV runs the graph as PyTorch does.
+``detect()`` call. It first checks that OpenCV runs the graph as PyTorch does. Then it times
+what the dry run does instead: the oracle detector plus target selection (median box depth,
+pixel → world) on a rendered frame of ``missions/worlds/accident_response.yaml`` at the hospital.
 """
 from __future__ import annotations
 
@@ -21,8 +24,12 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from perception.detectors import YoloOnnxDetector  # noqa: E402
+from perception.camera import CameraMount, camera_pose_from_vehicle  # noqa: E402
+from perception.detectors import OracleDetector, OracleNoise, YoloOnnxDetector  # noqa: E402
 from perception.detectors.letterbox import letterbox  # noqa: E402
+from perception.target import select_target  # noqa: E402
+from sim.render import Renderer  # noqa: E402
+from sim.world import load_world  # noqa: E402
 from yolo11n_shaped import build_yolo11n_shaped, export_onnx  # noqa: E402
 
 WIDTH, HEIGHT = 640, 480
@@ -41,7 +48,7 @@ def time_ms(call: Callable[[], object], frames: int, warm_up: int = 3) -> np.nda
 
 
 def row(what: str, times_ms: np.ndarray) -> str:
-    return f"| {what} | {np.median(times_ms):.1f} | {np.percentile(times_ms, 90):.1f} |"
+    return f"| {what} | {np.median(times_ms):.2f} | {np.percentile(times_ms, 90):.2f} |"
 
 
 def bench_input_size(model: torch.nn.Module, rgb: np.ndarray, size: int, frames: int) -> list[str]:
@@ -70,6 +77,33 @@ def bench_input_size(model: torch.nn.Module, rgb: np.ndarray, size: int, frames:
     ]
 
 
+def bench_oracle_and_selection(frames: int) -> list[str]:
+    """Table rows for the oracle and target selection on one rendered frame (render not timed)."""
+    world = load_world(Path(__file__).resolve().parents[1] / "missions" / "worlds" / "accident_response.yaml")
+    renderer = Renderer(world, seed=0)
+    hospital_ned = world.sites["hospital"].position_ned
+    pose = camera_pose_from_vehicle(np.array([hospital_ned[0], hospital_ned[1], -1.5]), 0.0, 0.0, 0.0,
+                                    CameraMount())
+    frame = renderer.render(pose, 0.0)
+    oracle = OracleDetector(OracleNoise(), seed=0)
+    detections = oracle.detect(frame.rgb, ground_truth=frame.people)
+    goal = select_target(detections, frame.depth_m, renderer.intrinsics, pose, expected_ned=hospital_ned)
+    assert goal is not None and goal.detection.label == "doctor", "the bench frame must show the doctor"
+
+    def oracle_and_selection() -> object:
+        found = oracle.detect(frame.rgb, ground_truth=frame.people)
+        return select_target(found, frame.depth_m, renderer.intrinsics, pose, expected_ned=hospital_ned)
+
+    return [
+        row(f"oracle detect ({len(frame.people)} people in view)",
+            time_ms(lambda: oracle.detect(frame.rgb, ground_truth=frame.people), frames)),
+        row("select_target (box depth, pixel → world)",
+            time_ms(lambda: select_target(detections, frame.depth_m, renderer.intrinsics, pose,
+                                          expected_ned=hospital_ned), frames)),
+        row("oracle + select_target", time_ms(oracle_and_selection, frames)),
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=50)
@@ -82,6 +116,9 @@ def main() -> int:
     print("\n| input: stage (per frame) | median ms | p90 ms |")
     print("|---|---|---|")
     print("\n".join(rows))
+    print("\n| dry-run detection (per frame) | median ms | p90 ms |")
+    print("|---|---|---|")
+    print("\n".join(bench_oracle_and_selection(args.frames * 10)))
     return 0
 
 

@@ -33,7 +33,8 @@ class GoalConfig:
         whose depths are read.
     min_valid_depth_fraction: below this share of valid depths in that region, depth is missing.
     depth_range_m: depths outside (min, max) are not valid (sensor noise, sky, saturation).
-    body_depth_m: from the surface the camera sees to the person's vertical axis.
+    body_depth_m: from the surface the camera sees to the person's vertical axis (about half
+        a chest's depth; the simulated people's torso is 0.11 m, a leg 0.07 m).
     floor_down_m: the floor plane's down coordinate, for the no-depth fallback.
     track_gate_m: a person this close (horizontally) to the current track is the same person.
     site_radius_m: a person this close to the role's expected place may be the one sought.
