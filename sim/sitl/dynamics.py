@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 GRAVITY_MPS2 = 9.80665
-# Linear drag of the airframe, 1/s: how strongly wind (air velocity) pulls the vehicle along.
+# Drag of the airframe, 1/s: wind of w m/s pushes the vehicle with DRAG_PER_S * w m/s^2.
 DRAG_PER_S = 0.3
 YAW_SLEW_RADPS = math.radians(60.0)   # ATC_SLEW_YAW default (6000 cdeg/s)
 
@@ -88,10 +88,11 @@ class PointMass:
             self._control_xy(sp, gains, dt, est_offset)
             self._control_z(sp, gains, dt, est_offset[2])
         self._control_yaw(sp, dt)
-        drag_n = DRAG_PER_S * (wind_ned[0] - self.vn)
-        drag_e = DRAG_PER_S * (wind_ned[1] - self.ve)
-        drag_d = DRAG_PER_S * (wind_ned[2] - self.vd)
-        if self.on_ground and not sp.motors_off and self.ad >= 0.0:
+        # The controllers cancel the airframe's own drag (ArduPilot's integrators do), so only
+        # the wind's push is left as a disturbance.
+        drag_n, drag_e, drag_d = (DRAG_PER_S * wind_ned[0], DRAG_PER_S * wind_ned[1],
+                                  DRAG_PER_S * wind_ned[2])
+        if self.on_ground and (sp.motors_off or self.ad >= 0.0):
             drag_n = drag_e = drag_d = 0.0   # resting on the floor: friction holds it
         self.vn += (self.an + drag_n) * dt
         self.ve += (self.ae + drag_e) * dt

@@ -87,12 +87,18 @@ class Vehicle:
         return self.armed and not self.land_complete
 
     # -- commands ------------------------------------------------------------------------------
-    def arming_failures(self) -> list[str]:
+    def prearm_failures(self) -> list[str]:
+        """Checks ArduCopter runs all the time while disarmed (reported as "PreArm: ...")."""
         reasons = list(self.boot.status.arming_reasons())
-        if self.mode in modes.NOT_ARMABLE_MODES:
-            reasons.append("Mode not armable")
         if 0 < self.params["BATT_ARM_VOLT"] and self.battery.voltage_v < self.params["BATT_ARM_VOLT"]:
             reasons.append("Battery 1 below minimum arming voltage")
+        return reasons
+
+    def arming_failures(self) -> list[str]:
+        """Pre-arm checks plus those only made when arming is asked for (reported as "Arm: ...")."""
+        reasons = self.prearm_failures()
+        if self.mode in modes.NOT_ARMABLE_MODES:
+            reasons.append("Mode not armable")
         return reasons
 
     def arm(self, force: bool = False) -> bool:
@@ -270,7 +276,7 @@ class Vehicle:
             return
         self._next_prearm_report_s = self.now_s + PREARM_REPORT_S
         if self.params["ARMING_CHECK"] != 0:
-            for reason in self.arming_failures():
+            for reason in self.prearm_failures():
                 self.notify(SEV_CRITICAL, f"PreArm: {reason}")
 
     def system_status(self) -> int:
