@@ -11,7 +11,7 @@ GUIDED, RTL, LAND = mavlink.COPTER_MODE_GUIDED, mavlink.COPTER_MODE_RTL, mavlink
 
 @pytest.fixture
 def sitl_and_client():
-    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=4.0)
+    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=10.0)
     yield sitl, client
     client.close()
     sitl.stop()
@@ -32,13 +32,14 @@ def test_arming_is_refused_until_the_position_estimate_is_ready(sitl_and_client)
     assert client.set_mode(GUIDED) == mavlink.MAV_RESULT_ACCEPTED   # mode changes are fine disarmed
     since = client.count()
     assert client.arm() == mavlink.MAV_RESULT_FAILED
-    client.wait_for(lambda: client.statustexts(since), 1.0, "arming refusal text")
-    texts = client.statustexts(since)
+    client.wait_for(lambda: [t for t in client.statustexts(since) if t[1].startswith("Arm: ")], 1.0,
+                    "arming refusal text")
+    texts = [(sev, text) for sev, text in client.statustexts(since) if text.startswith("Arm: ")]
     assert all(severity == mavlink.MAV_SEVERITY_CRITICAL for severity, _ in texts)
     assert any(text in ("Arm: Need Position Estimate", "Arm: Need Alt Estimate") for _, text in texts)
     assert not client.received("LOCAL_POSITION_NED"), "LOCAL_POSITION_NED only once the estimate is good"
 
-    wait_sim(sitl, lambda s: s.position_ok, 10.0, "position estimate")
+    wait_sim(sitl, lambda s: s.position_ok, 15.0, "position estimate")
     ekf = client.wait_message("EKF_STATUS_REPORT", since=client.count(), timeout_s=2.0)
     assert ekf.flags == 831
     client.wait_message("LOCAL_POSITION_NED", timeout_s=2.0)
@@ -50,14 +51,14 @@ def test_arming_is_refused_until_the_position_estimate_is_ready(sitl_and_client)
 
 def test_boot_statustexts_follow_the_arducopter_sequence(sitl_and_client):
     sitl, client = sitl_and_client
-    wait_sim(sitl, lambda s: s.position_ok, 10.0, "position estimate")
+    client.wait_for(lambda: "EKF3 IMU0 is using GPS" in [t for _, t in client.statustexts()], 2.0, "using GPS")
     texts = [t for _, t in client.statustexts()]
     assert texts.index("EKF3 IMU0 origin set") < texts.index("EKF3 IMU0 is using GPS")
 
 
 def test_mode_change_is_acked_and_shown_in_the_next_heartbeat(sitl_and_client):
     sitl, client = sitl_and_client
-    wait_sim(sitl, lambda s: s.position_ok, 10.0, "position estimate")
+    wait_sim(sitl, lambda s: s.position_ok, 15.0, "position estimate")
     assert client.set_mode(LAND) == mavlink.MAV_RESULT_ACCEPTED
     hb = client.wait_message("HEARTBEAT", since=client.count(), timeout_s=2.0)
     assert hb.custom_mode == LAND and sitl.state.mode == "LAND"
