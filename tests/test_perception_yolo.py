@@ -112,3 +112,10 @@ def test_model_with_wrong_output_layout_is_rejected(tmp_path):
     path.write_bytes(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)]).SerializeToString())
     with pytest.raises(InputError, match="expected 1×\\(4\\+classes\\)×N"):
         YoloOnnxDetector(path, input_size=64)
+
+
+def test_input_size_the_model_was_not_exported_for_is_refused(graphs):
+    # OpenCV itself would broadcast the mismatch away and return meaningless boxes.
+    with pytest.raises(InputError, match="model was exported for 640×640 input, not 320"):
+        YoloOnnxDetector(graphs[640], input_size=320)
+

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import onnx
 
 from common.errors import InputError
 from perception.detectors.base import PERSON_CLASS_ID, Detection, clip_boxes_xyxy
@@ -36,6 +37,7 @@ class YoloOnnxDetector:
         self.iou_threshold = float(iou_threshold)
         self.class_ids = None if class_ids is None else tuple(int(c) for c in class_ids)
         self._net = _read_net(self.model_path)
+        self._check_input_size()
         self._check_output_layout()
 
     def detect(self, rgb: np.ndarray) -> list[Detection]:
@@ -80,6 +82,25 @@ class YoloOnnxDetector:
         blob = cv2.dnn.blobFromImage(image, scalefactor=1.0 / 255.0, swapRB=False)
         self._net.setInput(blob)
         return self._net.forward()
+
+    def _check_input_size(self) -> None:
+        """Refuse an input size the graph was not exported for: OpenCV would run it regardless,
+        broadcasting mismatched shapes into boxes that mean nothing."""
+        try:
+            graph = onnx.load(str(self.model_path), load_external_data=False).graph
+        except Exception as error:  # onnx raises protobuf's DecodeError and others; all mean "unreadable"
+            raise InputError(f"not a readable ONNX model ({type(error).__name__})", file=self.model_path) from None
+        initializers = {tensor.name for tensor in graph.initializer}
+        inputs = [value for value in graph.input if value.name not in initializers]
+        if len(inputs) != 1:
+            raise InputError(f"model has {len(inputs)} inputs, expected one image input", file=self.model_path)
+        dims = [d.dim_value if d.HasField("dim_value") else None for d in inputs[0].type.tensor_type.shape.dim]
+        if len(dims) != 4 or dims[1] not in (3, None):
+            raise InputError(f"model input has shape {dims}, expected 1×3×S×S", file=self.model_path)
+        fixed = {d for d in dims[2:] if d is not None}
+        if fixed and fixed != {self.input_size}:
+            raise InputError(f"model was exported for {dims[2]}×{dims[3]} input, not {self.input_size}",
+                             file=self.model_path)
 
     def _check_output_layout(self) -> None:
         """Run the model once on a grey input so a wrong kind of model fails here, not mid-flight."""
