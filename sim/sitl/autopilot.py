@@ -61,7 +61,8 @@ class SitlAutopilot:
 
     def __init__(self, listen: str = "tcpin:127.0.0.1:5760", speedup: float = 1.0,
                  config: SitlConfig | None = None,
-                 world_home: Sequence[float] | np.ndarray | None = None) -> None:
+                 world_home: Sequence[float] | np.ndarray | None = None,
+                 faults: SitlFaults | None = None) -> None:
         if not (speedup > 0 and math.isfinite(speedup)):
             raise InputError(f"speedup must be a positive number, got {speedup}", field="speedup")
         self.config = copy.deepcopy(config) if config is not None else SitlConfig()
@@ -69,7 +70,7 @@ class SitlAutopilot:
             self.config.home_ned = tuple(float(x) for x in world_home)   # type: ignore[assignment]
         self.listen = listen
         self.speedup = float(speedup)
-        self.faults = SitlFaults(seed=self.config.seed)
+        self.faults = faults if faults is not None else SitlFaults(seed=self.config.seed)
         try:
             self.params = ParamStore(self.config.params)
         except KeyError as error:

@@ -33,6 +33,9 @@ class SitlFaults:
     def __post_init__(self) -> None:
         self._rng = random.Random(self.seed)
 
+    def update(self, t_s: float) -> None:
+        """Called on every physics step: time-varying faults change their attributes here."""
+
     def in_blackout(self, t_s: float) -> bool:
         return any(start <= t_s < end for start, end in self.blackouts_s)
 

@@ -162,6 +162,7 @@ class Vehicle:
     # -- simulation ------------------------------------------------------------------------------
     def step(self, dt: float) -> None:
         self.now_s += dt
+        self.faults.update(self.now_s)
         for severity, text in self.boot.step(self.now_s):
             self.notify(severity, text)
         drift = self.faults.position_drift_ned_mps
