@@ -1,0 +1,117 @@
+"""Built-in SITL clock and links: speedup, stream rates on the simulated clock, reconnects, UDP."""
+from __future__ import annotations
+
+import time
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from common.errors import InputError
+from sim.sitl import SitlAutopilot, SitlConfig
+from sitl_client import SitlClient, start_sitl, wait_sim
+
+
+def _rate_hz(messages) -> float:
+    times_s = [m.time_boot_ms / 1000.0 for m in messages]
+    return (len(times_s) - 1) / (times_s[-1] - times_s[0])
+
+
+def test_speedup_20_runs_60_simulated_seconds_in_well_under_6_wall_seconds():
+    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
+    try:
+        wall0, sim0 = time.monotonic(), sitl.sim_time_s
+        wait_sim(sitl, lambda s: s.sim_time_s >= sim0 + 60.0, 70.0, "60 simulated seconds")
+        wall_s = time.monotonic() - wall0
+        assert wall_s < 6.0
+        assert (sitl.sim_time_s - sim0) / wall_s > 10.0   # loose: a feature check, not a benchmark
+        # time_boot_ms is the simulated clock.
+        att = client.wait_message("ATTITUDE", since=client.count())
+        assert abs(att.time_boot_ms / 1000.0 - sitl.sim_time_s) < 1.0
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_streams_run_at_4_hz_of_simulated_time_and_follow_requests():
+    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
+    try:
+        wait_sim(sitl, lambda s: s.sim_time_s > 5.0, 10.0, "boot")
+        since = client.count()
+        wait_sim(sitl, lambda s: s.sim_time_s > 10.0, 10.0, "5 s of telemetry")
+        assert 3.5 < _rate_hz(client.received("ATTITUDE", since)) < 4.5
+        heartbeats = client.received("HEARTBEAT", since)
+        assert 3 <= len(heartbeats) <= 7   # 1 Hz
+        # MAV_CMD_SET_MESSAGE_INTERVAL: ATTITUDE at 20 Hz; REQUEST_DATA_STREAM: POSITION stopped.
+        assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50000) == mavlink.MAV_RESULT_ACCEPTED
+        client.send(client.conn.mav.request_data_stream_encode(1, 1, mavlink.MAV_DATA_STREAM_POSITION, 0, 0))
+        wait_sim(sitl, lambda s: s.sim_time_s > 12.0, 5.0, "settle")
+        since = client.count()
+        wait_sim(sitl, lambda s: s.sim_time_s > 17.0, 10.0, "5 s more")
+        assert 18.0 < _rate_hz(client.received("ATTITUDE", since)) < 22.0
+        assert not client.received("GLOBAL_POSITION_INT", since)
+        assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 99999, 1000) == mavlink.MAV_RESULT_FAILED
+        since = client.count()
+        assert client.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 242) == mavlink.MAV_RESULT_ACCEPTED
+        home = client.wait_message("HOME_POSITION", since=since)
+        assert (home.x, home.y, home.z) == (0.0, 0.0, 0.0) and abs(home.latitude / 1e7 + 35.363261) < 1e-6
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_a_client_can_reconnect_and_the_vehicle_state_survives():
+    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
+    try:
+        wait_sim(sitl, lambda s: s.position_ok, 10.0, "estimate")
+        assert client.set_mode(mavlink.COPTER_MODE_GUIDED) == mavlink.MAV_RESULT_ACCEPTED
+        client.close()
+        client = SitlClient(sitl.connect_url, 20.0)
+        hb = client.wait_message("HEARTBEAT", timeout_s=3.0)
+        assert hb.custom_mode == mavlink.COPTER_MODE_GUIDED
+        assert client.arm() == mavlink.MAV_RESULT_ACCEPTED
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_udpin_listener_answers_the_client_that_speaks_first():
+    sitl = SitlAutopilot("udpin:127.0.0.1:0", speedup=20.0, config=SitlConfig(ekf_ready_s=1.0)).start()
+    assert sitl.connect_url.startswith("udpout:127.0.0.1:")
+    client = SitlClient(sitl.connect_url, 20.0)
+    try:
+        hb = client.wait_message("HEARTBEAT", timeout_s=3.0)
+        assert hb.type == mavlink.MAV_TYPE_QUADROTOR
+        assert client.set_mode(mavlink.COPTER_MODE_LAND) == mavlink.MAV_RESULT_ACCEPTED
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_dropped_packets_and_blackouts_are_simulated():
+    sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
+    try:
+        wait_sim(sitl, lambda s: s.sim_time_s > 2.0, 5.0, "boot")
+        now_s = sitl.sim_time_s
+        sitl.faults.blackouts_s.append((now_s, now_s + 4.0))
+        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 1.0, 2.0, "blackout started")
+        since = client.count()
+        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 3.5, 5.0, "inside the blackout")
+        assert client.count() == since
+        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 4.5, 5.0, "after")
+        sitl.faults.drop_outgoing = 0.5
+        since = client.count()
+        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 9.5, 10.0, "5 s at 50 % loss")
+        attitudes = len(client.received("ATTITUDE", since))
+        assert 4 <= attitudes <= 16    # 20 sent, about half lost
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_bad_listen_urls_and_speedups_are_input_errors():
+    with pytest.raises(InputError, match="listen"):
+        SitlAutopilot("serial:/dev/ttyS0").start()
+    with pytest.raises(InputError, match="speedup"):
+        SitlAutopilot("tcpin:127.0.0.1:0", speedup=0)
+    with pytest.raises(InputError, match="params"):
+        SitlAutopilot("tcpin:127.0.0.1:0", config=SitlConfig(params={"NO_SUCH_PARAM": 1}))
