@@ -1,0 +1,203 @@
+"""The world turned into shapes the renderer can ray-cast: boxes, cylinders, spheres, capsules.
+
+Each :class:`Primitive` has its own local frame, ``local = local_from_world @ (p - centre_ned)``,
+in which it is a canonical shape (local z points up). Obstacles and occluders become primitives
+once per renderer; people are rebuilt for every frame from where they stand and how far into
+their stride they are.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim import raycast
+from sim.appearance import Appearance, PersonColours, object_colour
+from sim.materials import (BandedMaterial, FoliageMaterial, GroundMaterial, HeadMaterial,
+                           Material, PaintedMaterial)
+from sim.world_model import BoxObstacle, Occluder, Person, PersonState, World
+
+_UP_FROM_NED = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+# Walking: one full stride cycle (left and right step) per this distance, legs swing this far.
+_STRIDE_CYCLE_M = 1.3
+_LEG_SWING_RAD = 0.38
+
+
+@dataclass
+class Primitive:
+    """One ray-castable shape with its material; ``owner`` is a person index or -1."""
+
+    shape: str                       # box | cylinder | sphere | capsule
+    local_from_world: np.ndarray     # 3×3
+    centre_ned: np.ndarray           # 3
+    params: tuple                    # box: (half,), cylinder: (r, half_h), sphere: (r,), capsule: (a, b, r)
+    material: Material
+    owner: int = -1
+    corners_ned: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        lo, hi = self._local_bounds()
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                            for z in (lo[2], hi[2])])
+        world_from_local = np.linalg.inv(self.local_from_world)
+        self.corners_ned = corners @ world_from_local.T + self.centre_ned
+        # Ray casting runs in float32: float64 constants would silently promote every array.
+        self._matrix32 = self.local_from_world.astype(np.float32)
+        self._params32 = tuple(np.asarray(p, dtype=np.float32) if isinstance(p, np.ndarray)
+                               else float(p) for p in self.params)
+
+    def _local_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.shape == "box":
+            half = self.params[0]
+            return -half, half
+        if self.shape == "cylinder":
+            radius, half_h = self.params
+            extent = np.array([radius, radius, half_h])
+            return -extent, extent
+        if self.shape == "sphere":
+            radius = self.params[0]
+            return -np.full(3, radius), np.full(3, radius)
+        a_end, b_end, radius = self.params
+        return np.minimum(a_end, b_end) - radius, np.maximum(a_end, b_end) + radius
+
+    def intersect(self, origin_ned: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+                  dz: np.ndarray) -> np.ndarray:
+        """Distances along rays from ``origin_ned`` with world directions (dx, dy, dz)."""
+        m = self._matrix32
+        o = (self.local_from_world @ (origin_ned - self.centre_ned)).astype(np.float32)
+        lx = m[0, 0] * dx + m[0, 1] * dy + m[0, 2] * dz
+        ly = m[1, 0] * dx + m[1, 1] * dy + m[1, 2] * dz
+        lz = m[2, 0] * dx + m[2, 1] * dy + m[2, 2] * dz
+        params = self._params32
+        if self.shape == "box":
+            return raycast.intersect_box(o, lx, ly, lz, params[0])
+        if self.shape == "cylinder":
+            return raycast.intersect_cylinder(o, lx, ly, lz, *params)
+        if self.shape == "sphere":
+            return raycast.intersect_sphere(o, lx, ly, lz, params[0])
+        return raycast.intersect_capsule(o, lx, ly, lz, *params)
+
+    def to_local(self, p_world: np.ndarray) -> np.ndarray:
+        return (p_world - self.centre_ned) @ self.local_from_world.T
+
+    def normals_world(self, p_local: np.ndarray) -> np.ndarray:
+        """Unit outward normals in the world at local surface points (K×3)."""
+        if self.shape == "box":
+            n_local = raycast.normal_box(p_local, self.params[0])
+        elif self.shape == "cylinder":
+            n_local = raycast.normal_cylinder(p_local, *self.params)
+        elif self.shape == "sphere":
+            n_local = raycast.normal_sphere(p_local)
+        else:
+            n_local = raycast.normal_capsule(p_local, self.params[0], self.params[1])
+        # Normals map by the transpose of the world-to-local map.
+        n_world = n_local @ self.local_from_world
+        return n_world / np.maximum(np.linalg.norm(n_world, axis=1, keepdims=True), 1e-9)
+
+
+def _yawed_frame(yaw_rad: float, scale: np.ndarray | None = None) -> np.ndarray:
+    """World-to-local: x along the yawed north side, y to its right, z up; optionally scaled."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    rows = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, -1.0]])
+    return rows if scale is None else np.diag(1.0 / scale) @ rows
+
+
+def static_primitives(world: World, seed: int, appearance: Appearance) -> list[Primitive]:
+    """Obstacles and occluders as primitives."""
+    primitives: list[Primitive] = []
+    for index, obstacle in enumerate(world.obstacles):
+        colour = object_colour(seed, f"obstacle{index}", obstacle.colour_rgb)
+        if isinstance(obstacle, BoxObstacle):
+            half = obstacle.size_m / 2.0
+            centre = np.array([*obstacle.centre_ne, -half[2]])
+            primitives.append(Primitive("box", _yawed_frame(obstacle.yaw_rad), centre, (half,),
+                                        PaintedMaterial(colour, box_half_m=half)))
+        else:
+            half_h = obstacle.height_m / 2.0
+            centre = np.array([*obstacle.centre_ne, -half_h])
+            primitives.append(Primitive("cylinder", _UP_FROM_NED.copy(), centre,
+                                        (obstacle.radius_m, half_h), PaintedMaterial(colour)))
+    for index, occluder in enumerate(world.occluders):
+        primitives.append(_occluder_primitive(occluder, index, seed, appearance))
+    return primitives
+
+
+def _occluder_primitive(occluder: Occluder, index: int, seed: int,
+                        appearance: Appearance) -> Primitive:
+    semi = occluder.size_m / 2.0
+    if occluder.kind == "hill":
+        # A half-ellipsoid: the floor hides the lower half.
+        semi = np.array([semi[0], semi[1], occluder.height_m])
+        centre = np.array([*occluder.centre_ne, 0.0])
+        colour = (object_colour(seed, f"occluder{index}", occluder.colour_rgb)
+                  if occluder.colour_rgb is not None else appearance.grass_rgb)
+        material: Material = GroundMaterial(colour, appearance.dry_grass_rgb)
+    else:
+        # A bush: widest a quarter of the way up, sunk into the floor so it does not float.
+        semi = np.array([semi[0], semi[1], 0.75 * occluder.height_m])
+        centre = np.array([*occluder.centre_ne, -0.25 * occluder.height_m])
+        colour = (np.asarray(occluder.colour_rgb, dtype=np.float32) / 255.0
+                  if occluder.colour_rgb is not None else appearance.foliage_rgb)
+        material = FoliageMaterial(colour)
+    return Primitive("sphere", _yawed_frame(occluder.yaw_rad, semi), centre, (1.0,), material)
+
+
+def person_primitives(person: Person, state: PersonState, colours: PersonColours,
+                      owner: int) -> list[Primitive]:
+    """A person as capsules and spheres in their body frame: legs, torso, arms, neck, head."""
+    h = person.height_m
+    heading = state.heading_rad
+    forward = np.array([math.cos(heading), math.sin(heading), 0.0])
+    right = np.array([-math.sin(heading), math.cos(heading), 0.0])
+    up = np.array([0.0, 0.0, -1.0])
+    feet = state.position_ned
+    swing = (_LEG_SWING_RAD * math.sin(2.0 * math.pi * state.walked_m / _STRIDE_CYCLE_M)
+             if state.walking else 0.0)
+
+    def at(fwd: float, side: float, height: float) -> np.ndarray:
+        return feet + fwd * forward + side * right + height * up
+
+    identity = np.eye(3)
+    origin = np.zeros(3)
+    leg_r, arm_r = 0.042 * h, 0.03 * h
+    hip_h, shoulder_h = 0.50 * h, 0.805 * h
+    shoe_top = 0.07 * h
+    legs = BandedMaterial([(shoe_top, colours.shoes), (h, colours.trousers)])
+    arms = BandedMaterial([(0.5 * h, colours.skin), (h, colours.shirt)])
+    parts: list[Primitive] = []
+    for side, phase in ((-1.0, 1.0), (1.0, -1.0)):
+        angle = phase * swing
+        leg_len = hip_h - leg_r
+        hip = at(0.0, side * 0.055 * h, hip_h)
+        ankle = hip + leg_len * (math.sin(angle) * forward - math.cos(angle) * up)
+        parts.append(Primitive("capsule", identity, origin, (hip, ankle, leg_r), legs, owner))
+        toe = ankle + 0.09 * h * forward
+        parts.append(Primitive("capsule", identity, origin, (ankle, toe, 0.026 * h),
+                               Material(colours.shoes), owner))
+        shoulder = at(0.0, side * 0.125 * h, shoulder_h - arm_r)
+        arm_len = 0.32 * h
+        arm_angle = -0.8 * angle
+        hand = (shoulder + arm_len * (math.sin(arm_angle) * forward - math.cos(arm_angle) * up)
+                + side * 0.02 * h * right)
+        parts.append(Primitive("capsule", identity, origin, (shoulder, hand, arm_r), arms, owner))
+
+    # The torso is a capsule squashed front to back, in the body frame (x fwd, y right, z up).
+    body_from_world = np.array([forward, right, up])
+    torso_scale = np.array([0.62, 1.0, 1.0])
+    torso_centre = at(0.0, 0.0, 0.0)
+    torso_r = 0.105 * h
+    torso = Primitive("capsule", np.diag(1.0 / torso_scale) @ body_from_world, torso_centre,
+                      (np.array([0.0, 0.0, 0.58 * h]),
+                       np.array([0.0, 0.0, shoulder_h - 0.9 * torso_r]), torso_r),
+                      BandedMaterial([(0.505 * h, colours.trousers), (h, colours.shirt)]), owner)
+    parts.append(torso)
+    neck_bottom, neck_top = at(0.0, 0.0, 0.80 * h), at(0.0, 0.0, 0.88 * h)
+    parts.append(Primitive("capsule", identity, origin, (neck_bottom, neck_top, 0.032 * h),
+                           Material(colours.skin * 0.92), owner))
+    head_semi = np.array([0.062, 0.056, 0.07]) * h
+    head_centre = at(0.01 * h, 0.0, h - head_semi[2])
+    parts.append(Primitive("sphere", np.diag(1.0 / head_semi) @ body_from_world, head_centre,
+                           (1.0,), HeadMaterial(colours.skin, colours.hair, hairline=0.45),
+                           owner))
+    return parts
