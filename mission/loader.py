@@ -114,10 +114,20 @@ def load_mission(path: str | Path, *, load_world: Callable[[Path], Any] | None =
     planner = _planner(top.section("planner"))
     perception = _perception(top.section("perception"), path)
     steps = _steps(top, vehicle, safety, sites_ne)
+    faults = _faults(top)
     top.finish()
     return Mission(name=name, path=path, text=path.read_text(encoding="utf-8"), vehicle=vehicle,
                    safety=safety, planner=planner, perception=perception, steps=steps,
-                   world_path=world_path, sites_ne=sites_ne)
+                   world_path=world_path, sites_ne=sites_ne, faults=faults)
+
+
+def _faults(top: _Section) -> Any:
+    """The dry runs' ``faults:`` section, checked by :mod:`sim.faults_config` and kept as read."""
+    faults = top.raw("faults")
+    if faults is not None:
+        from sim.faults_config import parse_faults
+        parse_faults(faults, file=top.file, line=top.line_of("faults"))
+    return faults
 
 
 def _world(top: _Section, mission_path: Path, load_world: Callable[[Path], Any] | None) -> tuple[Path | None, Any]:

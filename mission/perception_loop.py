@@ -20,6 +20,13 @@ from perception.tracker import GoalTracker, TrackerConfig
 
 log = logging.getLogger(__name__)
 
+TRACKING_TIMEOUT_S = 1.5
+# A new track is only "tracking" after this many frames agree: one stray box is not a person.
+CONFIRM_FRAMES = 3
+# While the person is hidden the filter's uncertainty grows; allow it to grow this far before
+# the track counts as lost, so the coast time (not the covariance) bounds the coast.
+COAST_MAX_STD_M = 5.0
+
 
 @dataclass(frozen=True)
 class Capture:
@@ -51,9 +58,13 @@ class PerceptionLoop:
         self.mount = mount
         self.confidence_min = confidence_min
         self.goal_config = GoalConfig(site_radius_m=match_radius_m)
-        self.tracker_config = TrackerConfig(coast_limit_s=coast_s)
+        # Frames arrive every few tenths of a second of vehicle time (more with a fast SITL):
+        # a track stays "tracking" across one or two frames without the person.
+        self.tracker_config = TrackerConfig(coast_limit_s=coast_s, tracking_timeout_s=TRACKING_TIMEOUT_S,
+                                            max_position_std_m=COAST_MAX_STD_M)
         self.trackers: dict[str, GoalTracker] = {}
         self.last_seen_s: dict[str, float] = {}
+        self.confirmations: dict[str, int] = {}    # role -> frames that agreed since the track started
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
         self._future: Future | None = None
         self.frames = 0
@@ -101,13 +112,21 @@ class PerceptionLoop:
         if estimate is None:
             tracker.predict(frame.time_s)
             return
-        if tracker.update(estimate.goal_ne, frame.time_s) in ("started", "accepted"):
-            self.last_seen_s[role] = frame.time_s
+        result = tracker.update(estimate.goal_ne, frame.time_s)
+        if result == "started":
+            self.confirmations[role] = 0
+        if result in ("started", "accepted"):
+            self.confirmations[role] = self.confirmations.get(role, 0) + 1
+            if self.confirmations[role] >= CONFIRM_FRAMES:
+                self.last_seen_s[role] = frame.time_s
             frame.target_px[role] = estimate.goal_px
 
     def _target_state(self, role: str, t_s: float) -> dict:
-        if role not in self.last_seen_s:
-            return {"state": "unseen", "goal_ned": None, "last_seen_s": None}
+        """The track as of the frame just processed (the goal is the filter's estimate)."""
         tracker = self.trackers[role]
-        return {"state": tracker.state_at(t_s), "goal_ned": [*tracker.position_ne.tolist(), 0.0],
-                "last_seen_s": self.last_seen_s[role]}
+        state = tracker.state_at(t_s)
+        if role not in self.last_seen_s or (state == "tracking" and self.confirmations.get(role, 0) < CONFIRM_FRAMES):
+            return {"state": "unseen" if role not in self.last_seen_s else "tentative",
+                    "goal_ned": None, "last_seen_s": self.last_seen_s.get(role)}
+        return {"state": state, "goal_ned": [*tracker.position_ne.tolist(), 0.0],
+                "last_seen_s": self.last_seen_s[role], "covariance_ne": tracker.covariance_ne.tolist()}

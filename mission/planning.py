@@ -75,5 +75,18 @@ class ApproachPlanner:
         if len(floor_ned) < 2:
             return direct
         floor_ned[:, 2] = -altitude_m
-        path_ned = np.vstack([vehicle_ned, floor_ned])
+        path_ned = np.vstack([vehicle_ned, _ahead_of(vehicle_ned, floor_ned)])
         return ApproachPlan(trim_to_standoff(path_ned, goal_ned, standoff_m), source, goal_ned, duration_s)
+
+
+def _ahead_of(vehicle_ned: np.ndarray, path_ned: np.ndarray) -> np.ndarray:
+    """The part of ``path_ned`` from its point nearest the vehicle on.
+
+    The frame was taken a moment before the plan was asked for, so the path's first points
+    (the floor just ahead of where the vehicle *was*) may already be behind it.
+    """
+    nearest = int(np.argmin(np.linalg.norm(path_ned[:, :2] - vehicle_ned[:2], axis=1)))
+    rest = path_ned[nearest:]
+    if len(rest) > 1 and float((rest[0, :2] - vehicle_ned[:2]) @ (rest[1, :2] - rest[0, :2])) < 0:
+        rest = rest[1:]
+    return rest

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -157,3 +158,4 @@ class Mission:
     steps: tuple[Step, ...]
     world_path: Path | None = None
     sites_ne: dict[str, tuple[float, float]] = field(default_factory=dict)
+    faults: Any = None                          # the 'faults:' section as read (sim.faults_config)

@@ -15,7 +15,7 @@ planner:
   replan_period_s: 2.0
 perception:
   detector: oracle
-  confidence_min: 0.4
+  confidence_min: 0.5
   coast_s: 8.0
 steps:
   - takeoff
@@ -23,8 +23,8 @@ steps:
   - find: {role: doctor, near: hospital, timeout_s: 60}
   - approach: {target: doctor}
   - grip: grab
-  # around the partition wall and the pillars between the two sites
-  - goto: {site: accident, via: [[11.0, -5.0], [15.0, -7.0], [19.0, -3.0]]}
+  # away from the doctor, then around the partition wall and the pillars
+  - goto: {site: accident, via: [[7.0, -3.5], [11.0, -4.5], [15.0, -7.0], [19.0, -3.0]]}
   - find: {role: victim, near: accident, timeout_s: 60}
   - approach: {target: victim}
   - grip: release

@@ -13,7 +13,9 @@ planner:
   replan_period_s: 2.0
 perception:
   detector: oracle
-  coast_s: 8.0
+  confidence_min: 0.5
+  coast_s: 12.0          # the bush hides the victim for about 8 s
+  match_radius_m: 8.0    # the victim is somewhere in the yard beyond the search area
 steps:
   - takeoff
   - goto: {site: search_area, via: [[5.0, -0.5]]}

@@ -18,13 +18,13 @@ from mission.schema import PlannerConfig
 
 STANDOFF_TOLERANCE_M = 0.2
 # Aim this far outside the stand-off: tracking noise and overshoot stay on the safe side.
-STANDOFF_MARGIN_M = 0.1
-SETTLED_SPEED_MPS = 0.1
+STANDOFF_MARGIN_M = 0.15
 
 
 class ApproachTarget(MissionBehaviour):
     def __init__(self, ctx: MissionContext, role: str, standoff_m: float, planner: PlannerConfig) -> None:
-        super().__init__(f"Fly to {standoff_m:g} m from {role}", ctx, reads=(bb.target_key(role),))
+        super().__init__(f"Fly to {standoff_m:g} m from {role}", ctx, reads=(bb.target_key(role),),
+                         writes=(bb.PLAN,))
         self.role = role
         self.standoff_m = standoff_m
         self.replan_period_s = planner.replan_period_s
@@ -76,15 +76,19 @@ class ApproachTarget(MissionBehaviour):
         plan = job.result()
         self.plans += 1
         self.last_source = plan.source
+        # on the blackboard so that the status log (and ``inspect --plot``) keeps every path flown
+        self.board.set(bb.PLAN, {"role": self.role, "source": plan.source, "time_s": self.now_s(),
+                                 "goal_ned": plan.goal_ned, "waypoints_ned": plan.waypoints_ned})
         self.ctx.record(event="plan", role=self.role, source=plan.source, waypoints=len(plan.waypoints_ned),
                         duration_s=round(plan.duration_s, 4))
         self.ctx.streamer.fly_path(plan.waypoints_ned, self.ctx.mission.vehicle.speed_mps,
                                    yaw_rad=yaw_towards_rad(plan.waypoints_ned[0], goal_ned))
 
     def _arrived(self, distance_m: float) -> bool:
-        speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0, 0, 0]))[:2]))
-        return (self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M
-                and speed_mps < SETTLED_SPEED_MPS and self.planned_goal_ned is not None)
+        """Inside the stand-off band at the end of a path flown for this goal."""
+        done, _ = self.ctx.streamer.progress
+        return (self.plans > 0 and self.job is None and done
+                and self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M)
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:

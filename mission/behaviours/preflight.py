@@ -6,6 +6,8 @@ refuses with one message listing everything that is wrong.
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor, as_completed
+
 from py_trees.common import Status
 
 from mission import blackboard as bb
@@ -50,8 +52,7 @@ class PreflightCheck(MissionBehaviour):
         if self.needs_gripper:
             if link.get_param("GRIP_ENABLE") < 1:
                 problems.append("gripper disabled (set GRIP_ENABLE 1)")
-            elif not any(_param_or_none(link, f"SERVO{n}_FUNCTION") == SERVO_FUNCTION_GRIPPER
-                         for n in range(1, SERVO_OUTPUTS + 1)):
+            elif not _has_gripper_output(link):
                 problems.append(f"no servo output has the gripper function (set a SERVOn_FUNCTION {SERVO_FUNCTION_GRIPPER})")
         if link.get_param("FS_GCS_ENABLE") < 1:
             problems.append("GCS failsafe off (set FS_GCS_ENABLE): a lost link would leave the vehicle flying")
@@ -64,10 +65,23 @@ class PreflightCheck(MissionBehaviour):
         return problems
 
 
-def _param_or_none(link, name: str) -> float | None:
-    """A parameter the autopilot may not have (servo outputs it lacks)."""
+def _has_gripper_output(link) -> bool:
+    """Whether any SERVOn_FUNCTION is the gripper's.
+
+    The reads go out together and the first match answers: an autopilot stays silent about
+    outputs it lacks, and waiting out each of those in turn would take many seconds.
+    """
     from flight.errors import VehicleError
+
+    def is_gripper(n: int) -> bool:
+        try:
+            return link.get_param(f"SERVO{n}_FUNCTION") == SERVO_FUNCTION_GRIPPER
+        except VehicleError:
+            return False
+
+    pool = ThreadPoolExecutor(max_workers=SERVO_OUTPUTS, thread_name_prefix="servo-param")
     try:
-        return link.get_param(name)
-    except VehicleError:
-        return None
+        futures = [pool.submit(is_gripper, n) for n in range(1, SERVO_OUTPUTS + 1)]
+        return any(future.result() for future in as_completed(futures))
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)

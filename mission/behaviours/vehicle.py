@@ -7,6 +7,7 @@ from py_trees.common import Status
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
+from mission.geometry import yaw_towards_rad
 
 ALTITUDE_TOLERANCE_M = 0.1
 ARRIVAL_TOLERANCE_M = 0.35  # the streamer calls a path done within 0.3 m
@@ -55,7 +56,9 @@ class FlyTo(MissionBehaviour):
         points = [self.position_ned()]
         points += [np.array([n, e, down_m]) for n, e in self.via_ne]
         points.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
-        self.ctx.streamer.fly_path(np.array(points), self.ctx.mission.vehicle.speed_mps)
+        # face along the last leg: on arrival the camera looks the way the site was approached
+        self.ctx.streamer.fly_path(np.array(points), self.ctx.mission.vehicle.speed_mps,
+                                   yaw_rad=yaw_towards_rad(points[-2], points[-1]))
 
     def update(self) -> Status:
         done, remaining_m = self.ctx.streamer.progress

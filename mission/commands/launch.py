@@ -1,0 +1,63 @@
+"""``humandiffusion launch MISSION.yaml --connect URL --camera SOURCE``: a real flight.
+
+It never guesses: without an explicit vehicle connection, a camera and a geofence it refuses to
+start. ``SOURCE`` is a video file or a folder of frames (RGB PNGs with optional depth ``.npy``)
+that ``perception.sources`` can read.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from common.errors import InputError
+
+NAME = "launch"
+HELP = "fly a mission on a real vehicle (needs --connect and --camera)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("mission", help="mission YAML file")
+    parser.add_argument("--connect", help="MAVLink URL of the vehicle, e.g. udpin:0.0.0.0:14550 (required)")
+    parser.add_argument("--camera", help="camera source: a video file or a folder of frames (required)")
+    parser.add_argument("--log-dir", type=Path, help="the flight's log directory (default runs/NAME-TIME)")
+
+
+def open_camera(spec: str):
+    from perception.sources import ImageFolderSource, VideoFileSource
+    path = Path(spec)
+    if path.is_dir():
+        return ImageFolderSource(path)
+    if path.is_file():
+        return VideoFileSource(path)
+    raise InputError(f"no camera source at {spec!r} (a video file or a folder of frames)", field="--camera")
+
+
+def run(args: argparse.Namespace) -> int:
+    from mission.flight_setup import fly
+    from mission.loader import load_mission
+    from mission.outcome import exit_code, print_summary
+    from mission.perception_loop import Capture
+
+    if not args.connect:
+        raise InputError("a real flight needs an explicit vehicle connection", field="--connect")
+    if not args.camera:
+        raise InputError("a real flight needs an explicit camera source", field="--camera")
+    mission = load_mission(args.mission)
+    if mission.safety.geofence is None:
+        raise InputError("a real flight needs a geofence (safety.geofence)", file=mission.path, field="safety.geofence")
+    camera = open_camera(args.camera)
+
+    def capture(pose, t_s: float) -> Capture:
+        reading = camera.read()
+        if reading is None:
+            raise RuntimeError("the camera source has no more frames")
+        return Capture(reading.rgb, reading.depth_m)
+
+    log_dir = args.log_dir or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    try:
+        summary = fly(mission, args.connect, capture, camera.intrinsics, log_dir)
+    finally:
+        camera.close()
+    print_summary(summary, log_dir)
+    return exit_code(summary)

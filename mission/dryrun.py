@@ -1,0 +1,93 @@
+"""A dry run: the mission flown against a SITL autopilot, with the simulated camera rendered at
+the pose the autopilot reports and the world's ground truth scoring the flight.
+
+Without ``connect`` the built-in SITL starts on loopback, configured like the indoor vehicle
+the missions are written for: the GCS failsafe on, ``RTL_ALT`` under the arena's ceiling, a
+short EKF warm-up.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from common.errors import InputError
+from mission.executive import GroundTruth
+from mission.flight_setup import fly
+from mission.perception_loop import Capture
+from mission.schema import Mission
+from perception.camera import CameraIntrinsics
+
+log = logging.getLogger(__name__)
+
+EKF_READY_S = 2.0
+RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
+CEILING_CLEARANCE_M = 0.5
+
+
+def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
+    """The built-in SITL's parameters for this mission."""
+    rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
+    # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
+    return {"FS_GCS_ENABLE": 1, "RTL_ALT": round(rtl_alt_m * 100), "GRIP_ENABLE": 1,
+            "WPNAV_SPEED": round(mission.safety.max_speed_mps * 100)}
+
+
+def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, speedup: float = 10.0,
+            seed: int = 0, intrinsics: CameraIntrinsics | None = None, progress=None,
+            sitl_faults=None, sitl_params_override: dict[str, float] | None = None,
+            max_duration_s: float = 1800.0, faults=None) -> dict:
+    """Fly ``mission`` in its world; returns the summary (also in ``log_dir/summary.json``).
+
+    ``sitl_faults`` (a callable taking the built-in SITL) sets fault injection before the flight.
+    ``faults`` (a :class:`sim.faults_config.FaultPlan`) injects faults into the world, the camera
+    and the built-in SITL.
+    """
+    from sim.render import Renderer
+    from sim.world import load_world
+
+    if mission.world_path is None:
+        raise InputError("a dry run needs a world: add 'world: worlds/NAME.yaml'", file=mission.path, field="world")
+    world = load_world(mission.world_path)
+    if faults is not None:
+        world = faults.apply_to_world(world)
+    intrinsics = intrinsics or CameraIntrinsics.d455(320, 240)
+    renderer = Renderer(world, intrinsics=intrinsics, seed=seed)
+
+    def capture(pose, t_s: float) -> Capture:
+        frame = renderer.render(pose, t_s)
+        return Capture(frame.rgb, frame.depth_m, frame.people)
+
+    camera_faults = faults.camera() if faults is not None else None
+
+    def people_ned(t_s: float) -> dict[str, np.ndarray]:
+        return {person.name: world.person_position_ned(person, t_s) for person in world.people}
+
+    if connect is not None:
+        # An external autopilot's true position is unknown here: no ground-truth scoring.
+        camera = capture if camera_faults is None else camera_faults.wrap(capture)
+        return fly(mission, connect, camera, intrinsics, log_dir, seed=seed, ground_truth=None,
+                   progress=progress, max_duration_s=max_duration_s)
+
+    from sim.faults_config import estimate_error_ned
+    from sim.sitl import SitlAutopilot, SitlConfig
+
+    params = sitl_params(mission, world.arena.ceiling_m)
+    params.update(faults.sitl_params() if faults is not None else {})
+    params.update(sitl_params_override or {})
+    config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
+                        params=params, seed=seed)
+    sitl = SitlAutopilot(listen="tcpin:127.0.0.1:0", speedup=speedup, config=config,
+                         faults=faults.sitl_faults() if faults is not None else None)
+    if sitl_faults is not None:
+        sitl_faults(sitl)
+    sitl.start()
+    try:
+        truth = GroundTruth(lambda: np.asarray(sitl.state.position_ned, dtype=float), people_ned)
+        # the camera sees from where the vehicle really is, whatever its estimate says
+        camera = capture if camera_faults is None else camera_faults.wrap(capture, lambda: estimate_error_ned(sitl))
+        return fly(mission, sitl.connect_url, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,
+                   progress=progress, max_duration_s=max_duration_s)
+    finally:
+        sitl.stop()

@@ -1,0 +1,65 @@
+"""Wiring one flight: the vehicle link, the path streamer, the camera, the detector, the planner
+and the executive, and taking them down again whatever happens."""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from mission.context import MissionContext
+from mission.executive import Executive, GroundTruth
+from mission.perception_loop import CaptureFn, PerceptionLoop
+from mission.planning import ApproachPlanner
+from mission.schema import Mission
+from mission.statuslog import TLOG
+from perception.camera import CameraIntrinsics
+
+log = logging.getLogger(__name__)
+
+CONNECT_TIMEOUT_S = 30.0
+POSITION_TIMEOUT_S = 60.0
+
+
+def make_detector(mission: Mission, seed: int) -> Any:
+    from perception.detectors.oracle import OracleDetector
+    if mission.perception.detector == "oracle":
+        return OracleDetector(seed=seed)
+    from perception.detectors.yolo_onnx import YoloOnnxDetector
+    return YoloOnnxDetector(mission.perception.weights) if mission.perception.weights else YoloOnnxDetector()
+
+
+def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrinsics, log_dir: Path, *,
+        seed: int = 0, ground_truth: GroundTruth | None = None, progress=None,
+        max_duration_s: float = 1800.0) -> dict:
+    """Connect to the vehicle at ``url`` and fly the mission; returns the flight summary.
+
+    Raises :class:`flight.errors.LinkError` when the link cannot be opened or the vehicle never
+    reports a position estimate.
+    """
+    from flight.link import VehicleLink
+    from flight.setpoints import PathStreamer
+
+    log_dir.mkdir(parents=True, exist_ok=True)
+    link = VehicleLink(url, tlog_path=log_dir / TLOG, link_timeout_s=mission.safety.link_timeout_s)
+    link.connect(timeout_s=CONNECT_TIMEOUT_S)
+    ctx = MissionContext(mission)
+    perception = None
+    try:
+        link.wait_position_estimate(timeout_s=POSITION_TIMEOUT_S)
+        ctx.link = link
+        ctx.streamer = PathStreamer(link)
+        ctx.intrinsics = intrinsics
+        ctx.planner = ApproachPlanner(mission.planner.kind, intrinsics, sampling_steps=mission.planner.sampling_steps)
+        perception = PerceptionLoop(capture, make_detector(mission, seed), intrinsics,
+                                    confidence_min=mission.perception.confidence_min,
+                                    coast_s=mission.perception.coast_s,
+                                    match_radius_m=mission.perception.match_radius_m)
+        executive = Executive(ctx, log_dir, perception=perception, ground_truth=ground_truth,
+                              progress=progress, max_duration_s=max_duration_s)
+        return executive.run()
+    finally:
+        ctx.stop_flying()
+        if perception is not None:
+            perception.close()
+        ctx.workers.shutdown(wait=False, cancel_futures=True)
+        link.close()
