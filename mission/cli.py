@@ -26,6 +26,7 @@ COMMAND_MODULES = [
     "train",
     "evaluate",
     "plan",
+    "inspect",
 ]
 
 

@@ -1,0 +1,184 @@
+"""A flight's ``tree.jsonl`` read into changes: what each behaviour did, tick by tick, kept small.
+
+Every line of the log is a whole snapshot of the tree; a long flight has thousands of them, with
+almost nothing changing from one to the next. :func:`read_history` streams the file once and
+keeps only the changes (a node's status or feedback message, which nodes a tick visited, the
+blackboard keys the line says changed), from which any tick's full state is rebuilt.
+"""
+from __future__ import annotations
+
+import bisect
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from common.errors import InputError
+
+STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
+_LINE_KEYS = ("time_s", "tick", "duration_ms", "nodes", "blackboard")
+_NODE_KEYS = ("id", "name", "class", "parent", "status", "message", "ticked")
+
+
+@dataclass(frozen=True)
+class NodeInfo:
+    """What does not change about a behaviour during a flight."""
+
+    id: int
+    name: str
+    cls: str            # the py_trees class, e.g. "Sequence", "CoastToLastKnownGoal"
+    type: str           # py_trees.display's kind: "sequence_with_memory", "decorator", "behaviour", ...
+    parent: int | None
+
+
+@dataclass(frozen=True)
+class Change:
+    """A behaviour's status or feedback message differs from the tick before (or it is the first)."""
+
+    index: int          # the tick's place in the log (0 = first line)
+    time_s: float
+    node: int
+    status: str
+    message: str
+    previous_status: str | None
+
+
+@dataclass
+class TreeHistory:
+    nodes: list[NodeInfo]
+    times_s: list[float] = field(default_factory=list)
+    ticks: list[int] = field(default_factory=list)
+    durations_ms: list[float] = field(default_factory=list)
+    changes: list[Change] = field(default_factory=list)
+    ticked: list[tuple[int, frozenset[int]]] = field(default_factory=list)    # (index, ids) when it differs
+    board: list[tuple[int, dict[str, Any]]] = field(default_factory=list)     # (index, keys that changed)
+
+    @property
+    def root(self) -> int:
+        return next(node.id for node in self.nodes if node.parent is None)
+
+    def children(self, node_id: int) -> list[int]:
+        """The node's children in their order in the tree (ids keep the order of siblings)."""
+        return [node.id for node in self.nodes if node.parent == node_id]
+
+    def by_name(self, name: str) -> list[NodeInfo]:
+        return [node for node in self.nodes if node.name == name]
+
+    def index_at(self, time_s: float) -> int:
+        """The last tick at or before ``time_s`` (the first tick for earlier times)."""
+        return max(0, bisect.bisect_right(self.times_s, time_s) - 1)
+
+    def state_at(self, index: int) -> dict[int, tuple[str, str]]:
+        """Each node's (status, message) after tick ``index``."""
+        state: dict[int, tuple[str, str]] = {}
+        for change in self.changes:
+            if change.index > index:
+                break
+            state[change.node] = (change.status, change.message)
+        return state
+
+    def ticked_at(self, index: int) -> frozenset[int]:
+        visited: frozenset[int] = frozenset()
+        for at, ids in self.ticked:
+            if at > index:
+                break
+            visited = ids
+        return visited
+
+    def blackboard_at(self, index: int) -> dict[str, Any]:
+        """Every key's value after tick ``index``: the changes up to it, accumulated."""
+        board: dict[str, Any] = {}
+        for at, changed in self.board:
+            if at > index:
+                break
+            board.update(changed)
+        return board
+
+    def key_changes(self, key: str) -> list[tuple[float, Any]]:
+        """(time, value) each time the blackboard ``key`` changed."""
+        return [(self.times_s[at], changed[key]) for at, changed in self.board if key in changed]
+
+    def status_changes(self) -> list[Change]:
+        return [change for change in self.changes if change.status != change.previous_status]
+
+
+def read_history(path: Path) -> TreeHistory:
+    """Read ``tree.jsonl``; a line that is not a tick snapshot raises InputError naming it."""
+    history: TreeHistory | None = None
+    previous: dict[int, tuple[str, str]] = {}
+    previous_ticked: frozenset[int] | None = None
+    try:
+        file = open(path, encoding="utf-8")
+    except OSError as error:
+        raise InputError(f"cannot read: {error.strerror}", file=path) from None
+    with file:
+        for line_number, text in enumerate(file, start=1):
+            if not text.strip():
+                continue
+            line = _parse_line(text, path, line_number)
+            if history is None:
+                history = TreeHistory(_node_infos(line["nodes"], path, line_number))
+            elif len(line["nodes"]) != len(history.nodes):
+                raise InputError(f"{len(line['nodes'])} nodes where the first line has {len(history.nodes)}",
+                                 file=path, line=line_number, field="nodes")
+            index = len(history.times_s)
+            time_s = float(line["time_s"])
+            history.times_s.append(time_s)
+            history.ticks.append(int(line["tick"]))
+            history.durations_ms.append(float(line["duration_ms"]))
+            ticked = []
+            for node in line["nodes"]:
+                node_id, status, message = node["id"], node["status"], node["message"] or ""
+                if status not in STATUSES:
+                    raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
+                before = previous.get(node_id)
+                if before != (status, message):
+                    history.changes.append(Change(index, time_s, node_id, status, message,
+                                                  before[0] if before else None))
+                    previous[node_id] = (status, message)
+                if node["ticked"]:
+                    ticked.append(node_id)
+            ticked_set = frozenset(ticked)
+            if ticked_set != previous_ticked:
+                history.ticked.append((index, ticked_set))
+                previous_ticked = ticked_set
+            if line["blackboard"]:
+                history.board.append((index, line["blackboard"]))
+    if history is None:
+        raise InputError("the status log is empty", file=path)
+    return history
+
+
+def _parse_line(text: str, path: Path, line_number: int) -> dict:
+    try:
+        line = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise InputError(f"not JSON ({error.msg} at column {error.colno})", file=path, line=line_number) from None
+    if not isinstance(line, dict):
+        raise InputError("a tick must be a JSON object", file=path, line=line_number)
+    for key in _LINE_KEYS:
+        if key not in line:
+            raise InputError("missing", file=path, line=line_number, field=key)
+    if not isinstance(line["nodes"], list) or not line["nodes"]:
+        raise InputError("must be a non-empty list", file=path, line=line_number, field="nodes")
+    if not isinstance(line["blackboard"], dict):
+        raise InputError("must be an object", file=path, line=line_number, field="blackboard")
+    for node in line["nodes"]:
+        missing = [key for key in _NODE_KEYS if not isinstance(node, dict) or key not in node]
+        if missing:
+            raise InputError("a node lacks " + ", ".join(missing), file=path, line=line_number, field="nodes")
+    return line
+
+
+def _node_infos(nodes: list[dict], path: Path, line_number: int) -> list[NodeInfo]:
+    infos = [NodeInfo(int(node["id"]), str(node["name"]), str(node["class"]),
+                      str(node.get("type", "behaviour")), node["parent"]) for node in nodes]
+    ids = {info.id for info in infos}
+    if [info.id for info in infos] != list(range(len(infos))):
+        raise InputError("node ids must be 0, 1, 2, ... in order", file=path, line=line_number, field="id")
+    if any(info.parent is not None and info.parent not in ids for info in infos):
+        raise InputError("a parent id that is no node's id", file=path, line=line_number, field="parent")
+    if sum(info.parent is None for info in infos) != 1:
+        raise InputError("exactly one node (the root) must have no parent", file=path, line=line_number,
+                         field="parent")
+    return infos
