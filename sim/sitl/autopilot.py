@@ -83,6 +83,7 @@ class SitlAutopilot:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._reboot_requested = False
+        self._deferred_texts: list[Any] | None = None
         self._boot()
 
     def _boot(self) -> None:
@@ -203,7 +204,11 @@ class SitlAutopilot:
     def _statustext(self, severity: int, text: str) -> None:
         self.statustexts.append((self.vehicle.now_s, severity, text))
         del self.statustexts[:-STATUSTEXT_KEEP]
-        self._send(self._mav.statustext_encode(severity, text.encode()[:50], 0, 0))
+        msg = self._mav.statustext_encode(severity, text.encode()[:50], 0, 0)
+        if self._deferred_texts is not None:
+            self._deferred_texts.append(msg)
+        else:
+            self._send(msg)
 
     def _publish_state(self) -> None:
         v, body = self.vehicle, self.vehicle.body
@@ -218,6 +223,7 @@ class SitlAutopilot:
             battery_remaining_pct=v.battery.remaining_pct,
             battery_consumed_mah=v.battery.consumed_mah, gripper=v.gripper.state,
             servo8_pwm=v.gripper.servo8_pwm(), gcs_failsafe=v.gcs_failsafe,
+            gcs_heartbeat_age_s=v.gcs_heartbeat_age_s,
             client_connected=self._transport is not None and self._transport.connected)
 
     # -- incoming ----------------------------------------------------------------------------------
@@ -243,6 +249,18 @@ class SitlAutopilot:
         self._send(self._mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(),
                                                 msg.get_srcComponent()))
 
+    def _run_command(self, msg: Any, command: int, params: list[float]) -> None:
+        # ArduPilot answers at once and queues the explanations: the ACK goes out before the
+        # STATUSTEXT lines the command produced (reference: ACK result 4, then "Arm: ...").
+        self._deferred_texts = []
+        try:
+            result = self._commands.handle(command, params)
+        finally:
+            texts, self._deferred_texts = self._deferred_texts, None
+        self._ack(msg, command, result)
+        for text in texts:
+            self._send(text)
+
     def _on_heartbeat(self, msg: Any) -> None:
         # ArduCopter's GCS failsafe only counts heartbeats from MAV_GCS_SYSID (255 by default).
         if msg.get_srcSystem() == int(self.params["MAV_GCS_SYSID"]):
@@ -252,13 +270,13 @@ class SitlAutopilot:
         if not self._for_us(msg):
             return
         params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
-        self._ack(msg, msg.command, self._commands.handle(msg.command, params))
+        self._run_command(msg, msg.command, params)
 
     def _on_command_int(self, msg: Any) -> None:
         if not self._for_us(msg):
             return
         params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.x / 1e7, msg.y / 1e7, msg.z]
-        self._ack(msg, msg.command, self._commands.handle(msg.command, params))
+        self._run_command(msg, msg.command, params)
 
     def _on_set_mode(self, msg: Any) -> None:
         if msg.target_system != SYSTEM_ID:

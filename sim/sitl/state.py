@@ -34,6 +34,7 @@ class VehicleState:
     gripper: str
     servo8_pwm: int
     gcs_failsafe: bool
+    gcs_heartbeat_age_s: float        # simulated s since a heartbeat from MAV_GCS_SYSID (inf: never)
     client_connected: bool
 
     @property

@@ -159,6 +159,10 @@ class Vehicle:
     def gcs_heartbeat(self) -> None:
         self._gcs_last_seen_s = self.now_s
 
+    @property
+    def gcs_heartbeat_age_s(self) -> float:
+        return math.inf if self._gcs_last_seen_s is None else self.now_s - self._gcs_last_seen_s
+
     # -- simulation ------------------------------------------------------------------------------
     def step(self, dt: float) -> None:
         self.now_s += dt
