@@ -7,7 +7,12 @@ running faster than real time moves it faster in wall time, as it should) and is
 several times a second by a thread of its own. The carrot never gets more than ``lead_m`` ahead
 of the vehicle's own progress along the path, so a vehicle that fell behind catches up gently
 instead of sprinting, and each setpoint carries the carrot's velocity as a feed-forward so the
-vehicle keeps pace without lagging.
+vehicle keeps pace without lagging. The carrot speeds up and slows down at ``accel_mps2``: a
+carrot that started at full speed would leave the vehicle behind, and catching up means
+flying faster than asked.
+
+The stream rate is per second of *vehicle* time (with a floor of ``rate_hz`` per wall second),
+so a SITL at 5x still sees ``rate_hz`` setpoints per simulated second.
 """
 from __future__ import annotations
 
@@ -25,8 +30,26 @@ from flight.telemetry import Telemetry
 log = logging.getLogger(__name__)
 
 MIN_RATE_HZ = 4.0
+MAX_WALL_RATE_HZ = 200.0     # a fast SITL does not get more than this per wall second
 _START_TOLERANCE_M = 0.1     # a path starting farther than this from the vehicle gets a first leg
 _BACKTRACK_WINDOW_M = 1.0    # how far behind its last progress the vehicle is looked for
+_CLOCK_WINDOW_S = 1.0        # wall seconds over which the vehicle clock's rate is measured
+
+
+class _ClockRate:
+    """How fast the vehicle clock runs against the wall clock (1 for a real vehicle, K for SITL x K)."""
+
+    def __init__(self) -> None:
+        self._samples: list[tuple[float, float]] = []
+
+    def update(self, wall_s: float, vehicle_s: float) -> float:
+        if np.isfinite(vehicle_s):
+            self._samples.append((wall_s, vehicle_s))
+        self._samples = [(w, v) for w, v in self._samples if wall_s - w <= _CLOCK_WINDOW_S]
+        if len(self._samples) < 2 or self._samples[-1][0] - self._samples[0][0] < 0.1 * _CLOCK_WINDOW_S:
+            return 1.0
+        (w0, v0), (w1, v1) = self._samples[0], self._samples[-1]
+        return max(1.0, (v1 - v0) / (w1 - w0))  # a stalled clock still gets the wall-clock rate
 
 
 class _Link(Protocol):
@@ -41,12 +64,15 @@ class PathStreamer:
     """Streams position setpoints along the current path until :meth:`stop`."""
 
     def __init__(self, link: _Link, rate_hz: float = 10.0, *, lead_m: float = 0.5,
-                 arrive_radius_m: float = 0.3, velocity_feedforward: bool = True) -> None:
+                 accel_mps2: float = 1.0, lag_gain_per_s: float = 1.0, arrive_radius_m: float = 0.3,
+                 velocity_feedforward: bool = True) -> None:
         if rate_hz < MIN_RATE_HZ:
             raise ValueError(f"rate_hz must be at least {MIN_RATE_HZ:g} (ArduCopter GUIDED expects a stream)")
         self.link = link
         self.rate_hz = rate_hz
         self.lead_m = lead_m
+        self.accel_mps2 = accel_mps2
+        self.lag_gain_per_s = lag_gain_per_s
         self.arrive_radius_m = arrive_radius_m
         self.velocity_feedforward = velocity_feedforward
         self._lock = threading.Lock()
@@ -54,9 +80,11 @@ class PathStreamer:
         self._speed_mps = 0.0
         self._yaw_rad: float | None = None
         self._carrot_s = 0.0
+        self._carrot_speed_mps = 0.0
         self._vehicle_s = 0.0
         self._last_vehicle_time_s: float | None = None
         self._position_ned = np.full(3, np.nan)
+        self._clock_rate = _ClockRate()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -71,15 +99,19 @@ class PathStreamer:
         if not np.isfinite(speed_mps) or speed_mps <= 0:
             raise ValueError(f"speed_mps must be positive, got {speed_mps}")
         points = np.asarray(waypoints_ned, dtype=float).reshape(-1, 3)
-        here_ned = self.link.telemetry.position_ned
+        telemetry = self.link.telemetry
+        here_ned = telemetry.position_ned
         if np.all(np.isfinite(here_ned)) and np.linalg.norm(points[0] - here_ned) > _START_TOLERANCE_M:
             points = np.vstack([here_ned, points])
         path = Polyline(points)
+        # A vehicle already flying this way keeps its speed; one flying elsewhere starts from rest.
+        along_mps = float(np.dot(np.nan_to_num(telemetry.velocity_ned), path.direction_at(0.0)))
         with self._lock:
             self._path = path
             self._speed_mps = float(speed_mps)
             self._yaw_rad = yaw_rad
             self._carrot_s = 0.0
+            self._carrot_speed_mps = float(np.clip(along_mps, 0.0, speed_mps))
             self._vehicle_s = 0.0
             self._last_vehicle_time_s = None
         if self._thread is None:
@@ -135,37 +167,43 @@ class PathStreamer:
     # --- the streaming thread -------------------------------------------------------------------
 
     def _run(self) -> None:
-        period_s = 1.0 / self.rate_hz
         next_tick = time.monotonic()
         while not self._stop.is_set():
+            clock_rate = 1.0
             try:
-                self._tick()
+                clock_rate = self._tick()
             except (VehicleError, OSError) as error:  # keep streaming: the link may come back
                 log.warning("setpoint not sent: %s", error)
-            next_tick += period_s
+            next_tick += 1.0 / min(self.rate_hz * clock_rate, MAX_WALL_RATE_HZ)
             delay_s = next_tick - time.monotonic()
             if delay_s < 0:  # fell behind (a stalled machine): restart the schedule, no burst
                 next_tick, delay_s = time.monotonic(), 0.0
             self._stop.wait(delay_s)
 
-    def _tick(self) -> None:
+    def _tick(self) -> float:
+        """Advance and send one setpoint; returns the vehicle clock's rate against the wall."""
         telemetry = self.link.telemetry
+        clock_rate = self._clock_rate.update(time.monotonic(), telemetry.vehicle_time_s)
         with self._lock:
             path = self._path
             if path is None:
-                return
+                return clock_rate
             velocity_ned = self._advance(path, telemetry)
             carrot_ned = path.point_at(self._carrot_s)
             yaw_rad = self._yaw_rad
         self.link.send_position_target_ned(
             carrot_ned, yaw_rad=yaw_rad, velocity_ned=velocity_ned if self.velocity_feedforward else None)
+        return clock_rate
 
     def _advance(self, path: Polyline, telemetry: Telemetry) -> np.ndarray:
         """Move the carrot for the vehicle time since the last tick; returns its velocity."""
         now_s = telemetry.vehicle_time_s
         dt_s = 0.0
         if self._last_vehicle_time_s is not None and np.isfinite(now_s):
-            dt_s = max(0.0, now_s - self._last_vehicle_time_s)  # a vehicle reboot must not rewind
+            # Never negative (a vehicle reboot must not rewind the carrot), and never more than two
+            # stream periods: a stream that falls behind the vehicle clock (a SITL faster than
+            # measured yet) slows the carrot down rather than letting it jump ahead.
+            dt_s = min(max(0.0, now_s - self._last_vehicle_time_s), 2.0 / self.rate_hz)
         if np.isfinite(now_s):
             self._last_vehicle_time_s = now_s
         position_ned = telemetry.position_ned
@@ -173,9 +211,19 @@ class PathStreamer:
             self._position_ned = np.array(position_ned)
             self._vehicle_s = path.project(position_ned, self._vehicle_s - _BACKTRACK_WINDOW_M,
                                            self._carrot_s + self.lead_m)
+        if dt_s <= 0:
+            return path.direction_at(self._carrot_s) * self._carrot_speed_mps
+        # Speed profile: up at accel_mps2 to speed_mps, down again in time to stop at the end.
+        stopping_mps = np.sqrt(2.0 * self.accel_mps2 * max(0.0, path.length_m - self._carrot_s))
+        wanted_mps = min(self._speed_mps, stopping_mps)
+        # The vehicle's position controller adds about lag_gain_per_s x (its lag) to the
+        # feed-forward; taking that much off the carrot's speed keeps the sum at speed_mps.
+        lag_m = max(0.0, self._carrot_s - self._vehicle_s)
+        wanted_mps = min(wanted_mps, max(0.0, self._speed_mps - self.lag_gain_per_s * lag_m))
+        speed_mps = min(wanted_mps, self._carrot_speed_mps + self.accel_mps2 * dt_s)
         previous_s = self._carrot_s
-        self._carrot_s = min(previous_s + self._speed_mps * dt_s, self._vehicle_s + self.lead_m, path.length_m)
-        if dt_s <= 0 or self._carrot_s <= previous_s:
-            return np.zeros(3)
-        carrot_speed_mps = min(self._speed_mps, (self._carrot_s - previous_s) / dt_s)
-        return path.direction_at(self._carrot_s) * carrot_speed_mps
+        self._carrot_s = max(previous_s, min(previous_s + speed_mps * dt_s, self._vehicle_s + self.lead_m,
+                                             path.length_m))
+        # Held back by the lead, the carrot's real speed is lower; it ramps up again from there.
+        self._carrot_speed_mps = (self._carrot_s - previous_s) / dt_s
+        return path.direction_at(self._carrot_s) * self._carrot_speed_mps
