@@ -1,0 +1,246 @@
+"""A campaign: the same mission dry-run N times with seeded faults, scored and tabulated.
+
+Each run is its own process with its own built-in SITL on its own loopback port (port 0: the
+system picks a free one), so runs share nothing but the CPU. Run ``k`` uses seed ``first_seed +
+k`` for everything random: the fault plan's windows and directions, the camera and the
+detector. After the flight the log directory is checked against the safety invariants
+(:mod:`mission.invariants`) and the failure, if any, is put down to a cause. The paper's
+causes come first: perception loss, controller tracking, communication dropout.
+
+Results: ``results.csv`` (one row a run), ``campaign.md`` (the table), ``campaign.png`` (the
+figure) and ``campaign.json`` in the output directory, each run's logs under ``runs/``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import multiprocessing
+import shutil
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+PERCEPTION_LOSS = "perception loss"
+CONTROLLER_TRACKING = "controller tracking"
+COMMUNICATION_DROPOUT = "communication dropout"
+COMMAND_REJECTED = "command rejected"
+LOW_BATTERY = "low battery"
+GEOFENCE = "geofence breach"
+PREFLIGHT = "preflight refused"
+OUT_OF_TIME = "out of time"
+CRASH = "software error"
+CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_REJECTED, LOW_BATTERY,
+          GEOFENCE, PREFLIGHT, OUT_OF_TIME, CRASH)
+KEEP_LOGS = ("all", "failed", "none")
+# What a run's bulky logs are: kept only where someone will read them.
+BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
+PERCEPTION_WORDS = ("no goal", "unseen", "found", "coast", "lost")
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    mission_path: Path
+    runs: int
+    faults: str = "default"
+    jobs: int = 1
+    out_dir: Path = Path("runs/campaign")
+    speedup: float = 20.0
+    first_seed: int = 0
+    keep_logs: str = "failed"
+    max_duration_s: float = 1800.0
+
+
+@dataclass
+class RunResult:
+    seed: int
+    outcome: str
+    cause: str | None
+    reason: str | None
+    duration_s: float
+    wall_s: float
+    violations: list[dict] = field(default_factory=list)
+    log_dir: str = ""
+
+    @property
+    def succeeded(self) -> bool:
+        return self.outcome == "succeeded"
+
+
+def classify(summary: dict) -> str | None:
+    """The cause of a failed flight from its summary (None when it succeeded)."""
+    outcome = summary.get("outcome")
+    if outcome == "succeeded":
+        return None
+    reason = (summary.get("reason") or "").lower()
+    if outcome == "link lost" or "link" in reason or "ack" in reason or "timed out waiting" in reason:
+        return COMMUNICATION_DROPOUT
+    if "battery" in reason:
+        return LOW_BATTERY
+    if "geofence" in reason:
+        return GEOFENCE
+    if "rejected" in reason or "mav_result" in reason:
+        return COMMAND_REJECTED
+    if outcome == "interrupted":
+        return OUT_OF_TIME
+    failed = next((s for s in summary.get("steps", []) if s.get("result") == "failed"), None)
+    if failed is None:
+        return PREFLIGHT if "refused" in reason else CONTROLLER_TRACKING
+    message = (failed.get("message") or "").lower()
+    if failed.get("kind") == "find" or any(word in message for word in PERCEPTION_WORDS):
+        return PERCEPTION_LOSS
+    return CONTROLLER_TRACKING
+
+
+def run_one(config: CampaignConfig, seed: int) -> RunResult:
+    """One seeded dry run with its faults, checked against the invariants (runs in a worker)."""
+    from common.errors import InputError
+    from mission.dryrun import dry_run
+    from mission.invariants import check_flight, violations_to_json
+    from mission.loader import load_mission
+    from sim.faults_config import load_fault_profile
+
+    logging.getLogger().setLevel(logging.WARNING)
+    log_dir = Path(config.out_dir) / "runs" / f"seed-{seed:04d}"
+    if log_dir.exists():
+        shutil.rmtree(log_dir)
+    mission = load_mission(config.mission_path)
+    plan = load_fault_profile(config.faults, seed, mission.faults, str(mission.path))
+    began = time.monotonic()
+    try:
+        summary = dry_run(mission, log_dir, speedup=config.speedup, seed=seed, faults=plan,
+                          max_duration_s=config.max_duration_s)
+    except InputError:
+        raise
+    except Exception as error:  # noqa: BLE001 - one broken run must not end the campaign
+        log.warning("seed %d: %s: %s", seed, type(error).__name__, error)
+        cause = COMMUNICATION_DROPOUT if type(error).__module__ == "flight.errors" else CRASH
+        return RunResult(seed, "error", cause, f"{type(error).__name__}: {error}", 0.0,
+                         time.monotonic() - began, [], str(log_dir))
+    violations = violations_to_json(check_flight(log_dir, mission))
+    result = RunResult(seed, summary["outcome"], classify(summary), summary.get("reason"),
+                       float(summary["duration_s"]), time.monotonic() - began, violations, str(log_dir))
+    (log_dir / "invariants.json").write_text(json.dumps(violations, indent=1), encoding="utf-8")
+    if config.keep_logs == "none" or (config.keep_logs == "failed" and result.succeeded and not violations):
+        for name in BULKY_LOGS:
+            (log_dir / name).unlink(missing_ok=True)
+    return result
+
+
+def run_campaign(config: CampaignConfig, progress: bool = True) -> list[RunResult]:
+    """All the runs, ``config.jobs`` at a time, with a progress bar; results in seed order."""
+    from tqdm import tqdm
+
+    seeds = range(config.first_seed, config.first_seed + config.runs)
+    results: list[RunResult] = []
+    # Fresh interpreters: the SITL and the executive run threads, which fork would not carry.
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=config.jobs, mp_context=context) as pool, \
+            tqdm(total=config.runs, desc="campaign", unit="run", disable=not progress) as bar:
+        futures = [pool.submit(run_one, config, seed) for seed in seeds]
+        for future in as_completed(futures):
+            result = future.result()
+            results.append(result)
+            bar.set_postfix(ok=sum(r.succeeded for r in results), failed=sum(not r.succeeded for r in results))
+            bar.update()
+    return sorted(results, key=lambda r: r.seed)
+
+
+# --- the tables and the figure ------------------------------------------------------------------
+
+def aggregate(results: list[RunResult]) -> dict:
+    runs = len(results)
+    successes = [r for r in results if r.succeeded]
+    causes = Counter(r.cause for r in results if not r.succeeded)
+    violations = Counter(v["invariant"] for r in results for v in r.violations)
+    times = np.array([r.duration_s for r in successes]) if successes else np.array([np.nan])
+    return {
+        "runs": runs,
+        "successes": len(successes),
+        "success_rate": len(successes) / runs if runs else float("nan"),
+        "failures_by_cause": {cause: causes[cause] for cause in CAUSES if causes[cause]},
+        "runs_with_violations": sum(bool(r.violations) for r in results),
+        "violations_by_invariant": dict(violations),
+        "mission_time_s": {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
+                           "min": float(np.min(times)), "max": float(np.max(times))},
+        "wall_s_per_run": float(np.mean([r.wall_s for r in results])) if results else float("nan"),
+    }
+
+
+def write_results(config: CampaignConfig, results: list[RunResult], wall_s: float) -> dict:
+    """Write ``results.csv``, ``campaign.md``, ``campaign.png`` and ``campaign.json``; return the aggregate."""
+    out = Path(config.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "results.csv", "w", newline="", encoding="utf-8") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["seed", "outcome", "cause", "reason", "mission_time_s", "wall_s", "violations", "log_dir"])
+        for r in results:
+            writer.writerow([r.seed, r.outcome, r.cause or "", r.reason or "", f"{r.duration_s:.1f}",
+                             f"{r.wall_s:.1f}", "; ".join(f"{v['invariant']}: {v['detail']}" for v in r.violations),
+                             r.log_dir])
+    totals = aggregate(results)
+    totals["campaign_wall_s"] = wall_s
+    (out / "campaign.json").write_text(json.dumps({"config": _jsonable(asdict(config)), "totals": totals,
+                                                   "runs": [asdict(r) for r in results]}, indent=1),
+                                       encoding="utf-8")
+    (out / "campaign.md").write_text(markdown_table(config, totals), encoding="utf-8")
+    plot(results, totals, out / "campaign.png", title=f"{Path(config.mission_path).stem}, faults {config.faults}")
+    return totals
+
+
+def markdown_table(config: CampaignConfig, totals: dict) -> str:
+    times = totals["mission_time_s"]
+    rows = [
+        ("mission", f"`{config.mission_path}`"),
+        ("fault profile", f"`{config.faults}`"),
+        ("runs (seeds)", f"{totals['runs']} ({config.first_seed}..{config.first_seed + totals['runs'] - 1})"),
+        ("success rate", f"{100 * totals['success_rate']:.1f}% ({totals['successes']}/{totals['runs']})"),
+    ]
+    for cause in CAUSES:
+        if cause in totals["failures_by_cause"]:
+            rows.append((f"failures: {cause}", str(totals["failures_by_cause"][cause])))
+    rows.append(("runs with safety violations", str(totals["runs_with_violations"])))
+    for name, count in sorted(totals["violations_by_invariant"].items()):
+        rows.append((f"violations: {name}", str(count)))
+    rows += [
+        ("mission time, successful runs (median / p90 / max)",
+         f"{times['median']:.1f} / {times['p90']:.1f} / {times['max']:.1f} s"),
+        ("wall time per run (mean), speed-up", f"{totals['wall_s_per_run']:.1f} s, {config.speedup:g}x"),
+        ("campaign wall time, jobs", f"{totals['campaign_wall_s']:.0f} s, {config.jobs}"),
+    ]
+    return "| | |\n|---|---|\n" + "".join(f"| {k} | {v} |\n" for k, v in rows)
+
+
+def plot(results: Iterable[RunResult], totals: dict, path: Path, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    results = list(results)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    labels = ["succeeded", *totals["failures_by_cause"], *(f"violation: {k}" for k in totals["violations_by_invariant"])]
+    counts = [totals["successes"], *totals["failures_by_cause"].values(), *totals["violations_by_invariant"].values()]
+    colours = ["tab:green"] + ["tab:orange"] * len(totals["failures_by_cause"]) + ["tab:red"] * len(totals["violations_by_invariant"])
+    left.barh(labels, counts, color=colours)
+    left.invert_yaxis()
+    left.set_xlabel("runs")
+    left.set_title(f"{title}: {100 * totals['success_rate']:.1f}% of {totals['runs']}")
+    times = [r.duration_s for r in results if r.succeeded]
+    if times:
+        right.hist(times, bins=min(20, max(5, len(times) // 3)), color="tab:blue")
+    right.set_xlabel("mission time of successful runs (simulated s)")
+    right.set_ylabel("runs")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _jsonable(data: dict) -> dict:
+    return {k: str(v) if isinstance(v, Path) else v for k, v in data.items()}
