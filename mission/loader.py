@@ -109,8 +109,12 @@ def load_mission(path: str | Path, *, load_world: Callable[[Path], Any] | None =
     name = top.text("name", required=True)
     world_path, world = _world(top, path, load_world)
     sites_ne = _sites(top, world)
-    vehicle = _vehicle(top.section("vehicle"))
+    vehicle_section = top.section("vehicle")
+    vehicle = _vehicle(vehicle_section)
     safety = _safety(top.section("safety"), world, vehicle)
+    if vehicle.speed_mps > safety.max_speed_mps:
+        raise vehicle_section.error("speed_mps", f"{vehicle.speed_mps:g} is above safety.max_speed_mps "
+                                                 f"{safety.max_speed_mps:g}")
     planner = _planner(top.section("planner"))
     perception = _perception(top.section("perception"), path)
     steps = _steps(top, vehicle, safety, sites_ne)
@@ -181,9 +185,6 @@ def _safety(section: _Section, world: Any, vehicle: VehicleConfig) -> SafetyConf
         hold_s=section.number("hold_s", 2.0, minimum=0.0, maximum=60.0),
         on_fault=section.text("on_fault", "rtl", choices=FAULT_ACTIONS),
     )
-    if vehicle.speed_mps > config.max_speed_mps:
-        raise section.error("max_speed_mps", f"vehicle.speed_mps {vehicle.speed_mps:g} is above the "
-                                             f"safety limit {config.max_speed_mps:g}")
     if geofence is not None and vehicle.altitude_m >= geofence.ceiling_m:
         raise section.error("geofence", f"vehicle.altitude_m {vehicle.altitude_m:g} is not below the "
                                         f"geofence ceiling {geofence.ceiling_m:g}")
