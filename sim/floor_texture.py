@@ -41,6 +41,7 @@ class FloorTexture:
 
     def __init__(self, world: World, appearance: Appearance, noise: textures.NoiseBank,
                  static: list[Primitive]) -> None:
+        self.noise = noise
         arena = world.arena
         size_n, size_e = arena.size_ne_m
         texel_m = max(_FINEST_TEXEL_M, math.sqrt(size_n * size_e / _MAX_TEXELS))
@@ -72,6 +73,7 @@ class FloorTexture:
         self._inv_texel_e = np.array([lvl.shape[1] / size_e for lvl in levels], dtype=np.float32)
         # A pixel uses the first level whose texel is at least 70 % of its footprint.
         self._thresholds = (0.7 * texel_m * 2.0 ** np.arange(1, len(levels))).astype(np.float32)
+        self.texel_m = texel_m
 
     def sample(self, n: np.ndarray, e: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
         """Lit floor colour (K×3) at floor points, from the level matching ``footprint_m``."""
@@ -81,4 +83,12 @@ class FloorTexture:
         rows, cols = self._rows[level], self._cols[level]
         np.clip(i, 0, rows - 1, out=i)
         np.clip(j, 0, cols - 1, out=j)
-        return self._table[self._offset[level] + i * cols + j]
+        # np.take on rows is several times faster than fancy indexing a 2-D table.
+        colour = np.take(self._table, self._offset[level] + i * cols + j, axis=0)
+        # Close up, texels are several pixels wide: add grain finer than a texel there.
+        near = np.flatnonzero(footprint_m < self.texel_m)
+        if len(near):
+            weight = 1.0 - footprint_m[near] / self.texel_m
+            grain = self.noise.fine_at(n[near], e[near], 160.0) - 0.5
+            colour[near] *= (1.0 + 0.25 * weight * grain)[:, None]
+        return colour

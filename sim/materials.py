@@ -111,8 +111,7 @@ class FoliageMaterial(Material):
     has_cutout = True
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
-        p = hits.p_world
-        return foliage(noise, p[:, 0], p[:, 1], p[:, 2], self.rgb)
+        return foliage(noise, hits.p_world, hits.normal_world, self.rgb)
 
     def shading_normals(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
         # Each leaf clump faces its own way, so the bush is lit unevenly, not as a smooth ball.

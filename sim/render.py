@@ -36,6 +36,13 @@ _FENCE_HEIGHT_M = 1.8
 _FLOOR, _WALL_N, _WALL_E, _CEILING, _SKY, _SHAPE = range(6)
 
 
+def _put_rows(colour: np.ndarray, pixels: np.ndarray, rgb: np.ndarray) -> None:
+    """``colour[pixels] = rgb`` for N×3 float32 arrays, viewing each row as one 12-byte item
+    (NumPy scatters whole items much faster than rows of three floats)."""
+    item = np.dtype((np.void, 12))
+    colour.view(item).ravel()[pixels] = np.ascontiguousarray(rgb, dtype=np.float32).view(item).ravel()
+
+
 @dataclass(frozen=True)
 class PersonBox:
     """Ground truth for one person whose body projects into the image.
@@ -218,21 +225,21 @@ class Renderer:
 
         floor_px = np.flatnonzero(flat_surface == _FLOOR)
         if len(floor_px):
-            colour[floor_px] = self._shade_floor(origin, rays(floor_px), zbuf.ravel()[floor_px],
-                                                 self._ray_length.ravel()[floor_px], t_s)
+            _put_rows(colour, floor_px, self._shade_floor(origin, rays(floor_px), zbuf.ravel()[floor_px],
+                                                 self._ray_length.ravel()[floor_px], t_s))
         for kind in (_WALL_N, _WALL_E):
             px = np.flatnonzero(flat_surface == kind)
             if len(px):
                 p = origin + zbuf.ravel()[px, None] * rays(px)
-                colour[px] = self._shade_wall(p, kind, lit)
+                _put_rows(colour, px, self._shade_wall(p, kind, lit))
         px = np.flatnonzero(flat_surface == _CEILING)
         if len(px):
             p = origin + zbuf.ravel()[px, None] * rays(px)
             albedo = textures.ceiling(self.noise, p[:, 0], p[:, 1], app.ceiling_rgb)
-            colour[px] = albedo * app.ambient * 1.1
+            _put_rows(colour, px, albedo * app.ambient * 1.1)
         px = np.flatnonzero(flat_surface == _SKY)
         if len(px):
-            colour[px] = self._shade_sky(rays(px))
+            _put_rows(colour, px, self._shade_sky(rays(px)))
 
         for index, prim in enumerate(primitives):
             rect = rects[index]
@@ -252,7 +259,7 @@ class Renderer:
             footprint = depth * self._ray_length.ravel()[px] / fx / np.maximum(cos_view, 0.15)
             hits = SurfaceHits(p_world, p_local, normals, footprint)
             albedo = prim.material.albedo(hits, self.noise)
-            colour[px] = lit(albedo, prim.material.shading_normals(hits, self.noise))
+            _put_rows(colour, px, lit(albedo, prim.material.shading_normals(hits, self.noise)))
 
         image = colour.reshape(height, width, 3)
         image *= self._gain

@@ -108,7 +108,7 @@ def wood(noise: NoiseBank, n: np.ndarray, e: np.ndarray, footprint_m: np.ndarray
 
 def grass(noise: NoiseBank, n: np.ndarray, e: np.ndarray, base_rgb: np.ndarray,
           dry_rgb: np.ndarray) -> np.ndarray:
-    patches = np.clip((noise.coarse_at(n, e, 3.0) - 0.45) * 3.0, 0.0, 1.0)[:, None]
+    patches = np.clip((noise.coarse_at(n, e, 3.0) - 0.7) * 3.0, 0.0, 1.0)[:, None]
     blades = (0.7 + 0.6 * noise.fine_at(n, e, 90.0))[:, None]
     mottling = (0.85 + 0.3 * noise.coarse_at(e, n, 12.0))[:, None]
     colour = base_rgb * (1.0 - patches) + dry_rgb * patches
@@ -152,12 +152,21 @@ def sky(noise: NoiseBank, elevation: np.ndarray, azimuth: np.ndarray, horizon_rg
     return colour * (1.0 - cover) + np.float32(0.95) * cover
 
 
-def foliage(noise: NoiseBank, x: np.ndarray, y: np.ndarray, z: np.ndarray,
+def _triplanar(sample, p: np.ndarray, weights: np.ndarray, texels_per_m: float) -> np.ndarray:
+    """A 2-D texture wrapped on a curved surface: three axis-aligned projections, blended by
+    how much the surface faces each axis, so no side of the shape gets stretched streaks."""
+    x, y, z = p[:, 0], p[:, 1], p[:, 2]
+    return (weights[:, 0] * sample(y, z, texels_per_m) + weights[:, 1] * sample(z, x, texels_per_m)
+            + weights[:, 2] * sample(x, y, texels_per_m))
+
+
+def foliage(noise: NoiseBank, p: np.ndarray, normals: np.ndarray,
             base_rgb: np.ndarray) -> np.ndarray:
-    """Leafy green: light and dark leaf clumps, speckles of bright leaves and dark gaps."""
-    a, b = x + 0.7 * z, y - 0.7 * z
-    clumps = noise.coarse_at(a, b, 18.0)
-    leaves = noise.fine_at(b * 1.3, a * 1.3, 90.0)
+    """Leafy green at points ``p`` (K×3): light and dark clumps, bright leaves, dark gaps."""
+    weights = normals ** 4
+    weights /= weights.sum(axis=1, keepdims=True)
+    clumps = _triplanar(noise.coarse_at, p, weights, 18.0)
+    leaves = _triplanar(noise.fine_at, p, weights, 90.0)
     light = 0.35 + 0.7 * clumps + 0.5 * leaves
     light = np.where(leaves < 0.12, 0.2, light)[:, None]  # gaps between the leaves
     tint = np.stack([0.85 + 0.35 * leaves, np.ones_like(leaves), 0.8 + 0.3 * clumps], axis=1)

@@ -294,6 +294,7 @@ def _person(reader: _Reader, items: list, index: int, arena: Arena, obstacles: t
     _check_clear(reader, data, "position_ned", f"{field}.position_ned", position[None, :2],
                  hills, 0.0, what="occluders (hill)")
 
+    loop = reader.boolean(data, "loop", f"{field}.loop") if "loop" in data else False
     path = np.zeros((0, 3))
     if "path_ned" in data:
         items_path = reader.sequence(data, "path_ned", f"{field}.path_ned")
@@ -301,12 +302,14 @@ def _person(reader: _Reader, items: list, index: int, arena: Arena, obstacles: t
             reader.fail("must list at least one waypoint", data, "path_ned", f"{field}.path_ned")
         path = np.array([_feet(reader, items_path, k, f"{field}.path_ned[{k}]", arena)
                          for k in range(len(items_path))])
-        route = np.vstack([position[None, :], path])
-        for k in range(len(path)):
+        route = np.vstack([position[None, :], path] + ([position[None, :]] if loop else []))
+        for k in range(len(route) - 1):
+            # Leg k ends at waypoint k; a loop's last leg, back to the start, is blamed on `loop`.
+            where, key, leg_field = ((items_path, k, f"{field}.path_ned[{k}]") if k < len(path)
+                                     else (data, "loop", f"{field}.loop"))
             samples = _segment_samples(route[k, :2], route[k + 1, :2])
-            _check_clear(reader, items_path, k, f"{field}.path_ned[{k}]", samples, obstacles,
-                         PERSON_RADIUS_M)
-            _check_clear(reader, items_path, k, f"{field}.path_ned[{k}]", samples, hills, 0.0,
+            _check_clear(reader, where, key, leg_field, samples, obstacles, PERSON_RADIUS_M)
+            _check_clear(reader, where, key, leg_field, samples, hills, 0.0,
                          what="occluders (hill)")
     speed = 0.0
     if "speed_mps" in data:
@@ -316,7 +319,6 @@ def _person(reader: _Reader, items: list, index: int, arena: Arena, obstacles: t
                         f"{field}.speed_mps")
     elif len(path):
         reader.fail("a path_ned needs a speed_mps", data, "path_ned", f"{field}.path_ned")
-    loop = reader.boolean(data, "loop", f"{field}.loop") if "loop" in data else False
     height = 1.75
     if "height_m" in data:
         height = reader.number(data, "height_m", f"{field}.height_m", positive=True)

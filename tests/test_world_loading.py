@@ -164,3 +164,13 @@ def test_parse_plain_data_without_lines():
     with pytest.raises(InputError) as caught:
         parse_world({"arena": {}, "home_ned": [0, 0], "sites": {}}, file="gen")
     assert caught.value.field == "arena" and caught.value.line is None
+
+
+def test_looping_path_checks_the_way_back(tmp_path):
+    text = BASE.replace("    position_ned: [6, 2]\n",
+                        "    position_ned: [7, -3]\n    path_ned: [[7, 3], [13, 3]]\n"
+                        "    speed_mps: 0.5\n    loop: true\n")
+    with pytest.raises(InputError) as caught:
+        load_world(write(tmp_path, text))   # 13,3 -> 7,-3 passes through the box at 10,0
+    assert caught.value.field == "people[0].loop" and caught.value.line == 22
+    assert load_world(write(tmp_path, text.replace("loop: true", "loop: false"))).people[0].moves

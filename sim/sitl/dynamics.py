@@ -119,7 +119,7 @@ class PointMass:
             want_e *= sp.speed_xy_mps / want_speed
         acc_n = (want_n - self.vn) * gains.vel_xy_p
         acc_e = (want_e - self.ve) * gains.vel_xy_p
-        acc_max = min(sp.accel_xy_mps2 * 2.0, GRAVITY_MPS2 * math.tan(gains.angle_max_rad))
+        acc_max = min(sp.accel_xy_mps2, GRAVITY_MPS2 * math.tan(gains.angle_max_rad))
         acc = math.hypot(acc_n, acc_e)
         if acc > acc_max:
             acc_n *= acc_max / acc

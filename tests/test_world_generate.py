@@ -1,0 +1,75 @@
+"""The random world generator: valid worlds of every family, the same for the same seed."""
+import numpy as np
+import pytest
+
+from sim.generate import FAMILIES, random_world
+from sim.viewpoints import random_viewpoint
+from sim.world import PERSON_RADIUS_M, load_world, save_world
+from sim.world_yaml import world_to_data
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_every_family_gives_valid_varied_worlds(family, tmp_path):
+    worlds = [random_world(seed, family) for seed in range(12)]
+    sizes = {w.arena.size_ne_m for w in worlds}
+    assert len(sizes) == len(worlds)                       # sizes vary
+    assert len({len(w.obstacles) + len(w.occluders) for w in worlds}) > 2   # so do counts
+    for world in worlds:
+        assert {"hospital", "accident"} <= set(world.sites)
+        assert 1 <= len(world.people) <= 4
+        grid = world.occupancy_grid(0.1, 0.0)
+        for person in world.people:
+            # Everyone stands (and walks) clear of obstacles, whenever one looks.
+            for t in (0.0, 7.0, 30.0):
+                feet = person.position_at(t)[None, :2]
+                assert min(o.footprint_distance_m(feet)[0] for o in world.obstacles) \
+                    >= PERSON_RADIUS_M if world.obstacles else True
+        assert grid.is_free_ne(world.home_ned[None, :2])[0]
+    # What the generator makes survives the trip through a YAML file.
+    save_world(worlds[0], tmp_path / "w.yaml")
+    assert world_to_data(load_world(tmp_path / "w.yaml"))["obstacles"] == \
+        world_to_data(worlds[0])["obstacles"]
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_same_seed_same_world(family):
+    a = world_to_data(random_world(np.random.default_rng(5), family))
+    b = world_to_data(random_world(5, family))
+    c = world_to_data(random_world(6, family))
+    assert a == b and a != c
+
+
+def test_family_character():
+    yards = [random_world(s, "yard") for s in range(6)]
+    assert all(w.environment == "outdoor" and w.floor == "grass" for w in yards)
+    assert all(any(o.kind == "vegetation" for o in w.occluders) for w in yards)
+    rooms = [random_world(s, "cluttered_room") for s in range(6)]
+    opens = [random_world(s, "open_room") for s in range(6)]
+    assert np.mean([len(w.obstacles) for w in rooms]) > 2 * np.mean([len(w.obstacles)
+                                                                        for w in opens])
+    corridors = [random_world(s, "corridor") for s in range(6)]
+    assert all(w.environment == "indoor" and len(w.obstacles) >= 6 for w in corridors)
+    walkers = sum(p.moves for s in range(20) for p in random_world(s, "open_room").people)
+    statics = sum(not p.moves for s in range(20) for p in random_world(s, "open_room").people)
+    assert walkers > 3 and statics > 3
+
+
+def test_unknown_family():
+    with pytest.raises(ValueError, match="unknown world family"):
+        random_world(0, "moon")
+
+
+def test_viewpoints_are_free_and_mostly_see_someone():
+    from perception.camera import CameraIntrinsics
+    from sim.render import Renderer
+    seen = 0
+    for seed in range(8):
+        rng = np.random.default_rng(seed)
+        world = random_world(rng, "open_room")
+        pose = random_viewpoint(rng, world, t_s=0.0)
+        grid = world.occupancy_grid(0.1, 0.3)
+        assert grid.is_free_ne(pose.position_ned[None, :2])[0]
+        assert -2.3 < pose.position_ned[2] < -0.9
+        frame = Renderer(world, CameraIntrinsics.d455(64, 48), seed=seed).render(pose, 0.0)
+        seen += any(p.visible_fraction > 0.3 for p in frame.people)
+    assert seen >= 5
