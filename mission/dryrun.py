@@ -24,13 +24,15 @@ log = logging.getLogger(__name__)
 EKF_READY_S = 2.0
 RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
 CEILING_CLEARANCE_M = 0.5
+EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 
 
 def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """The built-in SITL's parameters for this mission."""
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
     # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
-    return {"FS_GCS_ENABLE": 1, "RTL_ALT": round(rtl_alt_m * 100), "GRIP_ENABLE": 1,
+    return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
+            "GRIP_ENABLE": 1,
             "WPNAV_SPEED": round(mission.safety.max_speed_mps * 100)}
 
 

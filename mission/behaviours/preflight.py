@@ -56,6 +56,10 @@ class PreflightCheck(MissionBehaviour):
                 problems.append(f"no servo output has the gripper function (set a SERVOn_FUNCTION {SERVO_FUNCTION_GRIPPER})")
         if link.get_param("FS_GCS_ENABLE") < 1:
             problems.append("GCS failsafe off (set FS_GCS_ENABLE): a lost link would leave the vehicle flying")
+        elif int(link.get_param("MAV_GCS_SYSID")) != link.source_system:
+            # the failsafe only watches heartbeats from that system: it must be us
+            problems.append(f"the GCS failsafe watches system {int(link.get_param('MAV_GCS_SYSID'))}, not this "
+                            f"link's {link.source_system} (set MAV_GCS_SYSID {link.source_system})")
         fence = mission.safety.geofence
         if fence is not None:
             rtl_alt_m = link.get_param("RTL_ALT") / 100.0

@@ -125,29 +125,44 @@ class Grip(MissionBehaviour):
 class EndFlight(MissionBehaviour):
     """Switch to RTL or LAND and wait until the vehicle has landed and disarmed.
 
-    On the ground already (a refused preflight, say) there is nothing to do.
+    On the ground already (a refused preflight, say) there is nothing to do. With the link down
+    the command cannot go through: the autopilot's own GCS failsafe (checked before take-off)
+    flies the vehicle home; it keeps trying while the link may come back, for ``LINK_WAIT_S``.
     """
+
+    LINK_WAIT_S = 15.0
 
     def __init__(self, ctx: MissionContext, mode: str, name: str | None = None) -> None:
         assert mode in ("RTL", "LAND")
         super().__init__(name or ("Return to launch" if mode == "RTL" else "Land"), ctx)
         self.mode = mode
         self.job: Job | None = None
+        self.start_s = 0.0
+        self.on_ground = False
 
     def initialise(self) -> None:
         self.job = None
-        if not self.read(bb.ARMED, False):
-            return
-        self.ctx.stop_flying()
-        self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
+        self.start_s = self.now_s()
+        self.on_ground = not self.read(bb.ARMED, False)
+        if not self.on_ground:
+            self.ctx.stop_flying()
 
     def update(self) -> Status:
-        if self.job is None:
+        if self.on_ground:
             self.feedback_message = "on the ground"
             return Status.SUCCESS
-        status = self.job.poll(f"{self.mode} acknowledgement", self)
-        if status is not None:
-            return status
+        if self.job is None and self.read(bb.LINK_OK, True):
+            self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
+        if self.job is None or (not self.job.running and self.job.error is not None):
+            self.job = None
+            if self.now_s() - self.start_s > self.LINK_WAIT_S:
+                self.feedback_message = f"could not command {self.mode}: left to the autopilot's failsafe"
+                return Status.FAILURE
+            self.feedback_message = f"link down: waiting to command {self.mode} (the autopilot's failsafe acts)"
+            return Status.RUNNING
+        if self.job.running:
+            self.feedback_message = f"waiting for {self.mode} acknowledgement"
+            return Status.RUNNING
         if not self.read(bb.ARMED, False):
             self.feedback_message = "landed and disarmed"
             return Status.SUCCESS
