@@ -74,15 +74,11 @@ def _walk_back(parent: np.ndarray, start: tuple[int, int], goal: tuple[int, int]
 
 def segment_is_free(blocked: np.ndarray, a_rc: np.ndarray, b_rc: np.ndarray) -> bool:
     """True when the straight segment between two cell centres crosses no blocked cell."""
-    count = int(np.ceil(np.abs(np.asarray(b_rc) - np.asarray(a_rc)).max() * 2)) + 1
-    points = np.asarray(a_rc, float) + (np.asarray(b_rc, float) - a_rc) * np.linspace(0.0, 1.0, count)[:, None]
-    # Check the cells under the segment and its neighbours across the rounding boundary.
-    for offset in (-0.25, 0.25):
-        cells = np.floor(points + 0.5 + offset).astype(int)
-        cells = np.clip(cells, 0, np.array(blocked.shape) - 1)
-        if blocked[cells[:, 0], cells[:, 1]].any():
-            return False
-    return True
+    a, b = np.asarray(a_rc, dtype=float) + 0.5, np.asarray(b_rc, dtype=float) + 0.5
+    count = int(np.ceil(np.abs(b - a).max() * 10)) + 1  # a tenth of a cell apart
+    cells = np.floor(a + (b - a) * np.linspace(0.0, 1.0, count)[:, None]).astype(int)
+    cells = np.clip(cells, 0, np.array(blocked.shape) - 1)
+    return not blocked[cells[:, 0], cells[:, 1]].any()
 
 
 def shortcut(blocked: np.ndarray, cells: np.ndarray) -> np.ndarray:

@@ -9,7 +9,8 @@ the trajectory mask.
 
 After the paper: 64×64 RGB conditioned masks [start, goal, trajectory], the 9,800-sample split
 (8,000 train / 1,500 val / 300 test). Ours: scenes from ``sim.generate.random_world`` rendered
-by ``sim.render`` (the paper used its own simulator), the goal at the feet (the floor point the
+by ``sim.render`` (the paper used its own simulator), half of the views whose straight line is free dropped
+(so detours are common, not rare), the goal at the feet (the floor point the
 path ends at; the box centre is ~1 m above the floor, and its ray meets the floor metres behind
 the person), and the render: ``render_width`` × ``render_height`` with the D455 intrinsics,
 area-resized to 64×64 (as the paper resizes its frames; rendering smaller is the same image up to
@@ -35,6 +36,7 @@ from perception.camera import (CameraIntrinsics, CameraMount, CameraPose, camera
                                ray_floor_intersection, world_to_pixel)
 from planner.astar import astar, path_length, shortcut
 from planner.floor_grid import FloorGrid
+from planner.project import collides
 from planner.masks import MASK_SIZE_PX, mask_x0, resize_rgb
 
 SPLITS = {"train": 8000, "val": 1500, "test": 300}
@@ -42,7 +44,7 @@ SHARD_SIZE = 500
 FAMILIES = ("open_room", "cluttered_room", "corridor", "yard")
 SAMPLES_PER_WORLD = 10
 MAX_PATH_POINTS = 256
-STORED_GRID_CELLS = 192  # the stored floor grid: 192×192 cells around the camera
+STORED_GRID_CELLS = 256  # the stored floor grid: 256×256 cells centred between start and goal
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class DatasetConfig:
     yaw_jitter_rad: float = math.radians(25.0)
     min_visible_fraction: float = 0.5
     attempts_per_sample: int = 30
+    keep_straight_fraction: float = 0.5
 
 
 def planner_intrinsics() -> CameraIntrinsics:
@@ -148,7 +151,11 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
     cells = astar(grid.occupied, tuple(start_rc), tuple(goal_rc), allowed=allowed)
     if cells is None:
         return None
-    cells = shortcut(grid.occupied | ~allowed, cells)
+    path_ne = _taut_path_ne(grid, allowed, cells, start_ned[:2], feet_ned[:2])
+    if path_ne is None:
+        return None
+    if len(path_ne) == 2 and rng.random() > config.keep_straight_fraction:
+        return None  # the straight line is free: keep only some of these, they teach little
     frame = renderer.render(pose, 0.0)
     seen = [b for b in frame.people if b.name == person.name]
     if not seen or seen[0].visible_fraction < config.min_visible_fraction:
@@ -157,12 +164,10 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
     floor_depth = pose.world_to_camera(start_ned[None])[0, 2]
     if not (np.isfinite(start_depth) and abs(start_depth - floor_depth) < 0.1 * floor_depth):
         return None  # something stands on the start point
-    path_ne = grid.centres_of(cells)
-    path_ne[0], path_ne[-1] = start_ned[:2], feet_ned[:2]
     path_64 = world_to_pixel(np.column_stack([path_ne, np.zeros(len(path_ne))]), intr64, pose)[0]
     path_64[0], path_64[-1] = start_64, goal_64
     path_64 = _thin(path_64, MAX_PATH_POINTS)
-    occupancy, origin_ne = _crop_grid(grid, vehicle_ned[:2])
+    occupancy, origin_ne = _crop_grid(grid, (start_ned[:2] + feet_ned[:2]) / 2.0)
     return {
         "rgb": resize_rgb(frame.rgb),
         "depth_m": cv2.resize(frame.depth_m.astype(np.float32), (MASK_SIZE_PX, MASK_SIZE_PX),
@@ -176,6 +181,21 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
         "camera_position_ned": np.asarray(pose.position_ned, dtype=np.float64),
         "camera_world_from_camera": pose.world_from_camera.astype(np.float64),
     }
+
+
+def _taut_path_ne(grid: FloorGrid, allowed: np.ndarray, cells: np.ndarray, start_ne: np.ndarray,
+                  goal_ne: np.ndarray) -> np.ndarray | None:
+    """The A* path shortcut to a taut one, from the exact start to the exact goal, if collision-free.
+
+    The ends move from their cells' centres to the exact points; the check that follows is the
+    evaluation's own, so every stored ground truth passes it.
+    """
+    for candidate in (shortcut(grid.occupied | ~allowed, cells), cells):
+        path_ne = grid.centres_of(candidate)
+        path_ne[0], path_ne[-1] = start_ne, goal_ne
+        if not collides(path_ne, grid):
+            return path_ne
+    return None
 
 
 def _thin(path: np.ndarray, max_points: int) -> np.ndarray:

@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from planner.api import Planner
+from planner.masks import gaussian_blob
 from planner.dataset import (DatasetConfig, camera_pose_of, generate_split, load_split, occupancy_grid_of,
                              planner_intrinsics)
 from planner.project import collides, pixels_to_floor_ned
@@ -47,7 +48,7 @@ def test_samples_have_the_documented_shapes_and_a_consistent_ground_truth(tiny_d
         assert np.allclose(path_px[0], samples["start_px"][i]) and np.allclose(path_px[-1], samples["goal_px"][i])
         assert ((path_px >= 0) & (path_px <= 64)).all()  # the ground truth stays in view
         floor_ne = pixels_to_floor_ned(path_px, intrinsics, camera_pose_of(samples, i))[:, :2]
-        assert not collides(floor_ne, occupancy_grid_of(samples, i), step_m=0.1)
+        assert not collides(floor_ne, occupancy_grid_of(samples, i))
         assert samples["astar_length_m"][i] > 1.0
 
 
@@ -79,7 +80,7 @@ def test_planner_returns_a_path_from_start_to_goal_in_input_pixels(tiny_run, tin
     plan = planner.plan(big, start, goal)
     assert plan.source == "diffusion" and plan.duration_s > 0
     assert np.allclose(plan.path_px[0], start) and np.allclose(plan.path_px[-1], goal)
-    assert np.allclose(plan.mask[0].max(), 1.0)  # the inpainted start blob
+    assert np.allclose(plan.mask[0], gaussian_blob(samples["start_px"][0]), atol=1e-5)  # inpainted
 
 
 def test_evaluate_json_reports_every_metric(tiny_run, tiny_data):
