@@ -66,3 +66,18 @@ def test_battery_drains_with_flight_time_and_sag_is_reported():
     finally:
         client.close()
         sitl.stop()
+
+
+def test_low_battery_reports_and_takes_the_batt_fs_low_act_action():
+    sitl, client = _flying(params={"BATT_FS_LOW_ACT": 2, "BATT_LOW_TIMER": 2, "RTL_ALT": 300})
+    try:
+        sitl.faults.battery_sag_v = 2.0          # 12.6 V pack pulled under BATT_LOW_VOLT 10.5 V
+        state = wait_sim(sitl, lambda s: s.mode == "RTL", 5.0, "battery failsafe RTL")
+        assert state.battery_voltage_v < 10.5
+        client.wait_for(lambda: any(t.startswith("Battery 1 is low") for _, t in client.statustexts()), 2.0,
+                        "low battery text")
+        status = client.wait_message("BATTERY_STATUS", since=client.count())
+        assert status.charge_state == mavlink.MAV_BATTERY_CHARGE_STATE_LOW
+    finally:
+        client.close()
+        sitl.stop()
