@@ -54,6 +54,10 @@ def _frozen(values) -> np.ndarray:
     return array
 
 
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
 @dataclass(frozen=True)
 class Telemetry:
     """One consistent snapshot of the cache. NaN (or ``None`` for home) until first reported."""
@@ -130,11 +134,15 @@ class TelemetryCache:
         self._heartbeat_count += 1
 
     def _on_local_position(self, msg, now: float) -> None:
+        if not _finite(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz):
+            return  # a corrupt estimate must not replace the last good one
         self._position_ned = _frozen([msg.x, msg.y, msg.z])
         self._velocity_ned = _frozen([msg.vx, msg.vy, msg.vz])
         self._local_position_seen = True
 
     def _on_attitude(self, msg, now: float) -> None:
+        if not _finite(msg.roll, msg.pitch, msg.yaw):
+            return
         self._attitude_rad = (msg.roll, msg.pitch, msg.yaw)
 
     def _on_sys_status(self, msg, now: float) -> None:
@@ -150,6 +158,8 @@ class TelemetryCache:
         self._battery_remaining_pct = math.nan if remaining_pct < 0 else float(remaining_pct)
 
     def _on_home_position(self, msg, now: float) -> None:
+        if not _finite(msg.x, msg.y, msg.z):
+            return
         self._home_ned = _frozen([msg.x, msg.y, msg.z])
 
     def _on_ekf_status(self, msg, now: float) -> None:
