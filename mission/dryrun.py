@@ -24,15 +24,22 @@ log = logging.getLogger(__name__)
 EKF_READY_S = 2.0
 RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
 CEILING_CLEARANCE_M = 0.5
+GCS_HEARTBEATS_PER_TIMEOUT = 3
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 
 
-def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
-    """The built-in SITL's parameters for this mission."""
+def sitl_params(mission: Mission, ceiling_m: float, speedup: float = 1.0) -> dict[str, float]:
+    """The built-in SITL's parameters for this mission, at this speed-up.
+
+    The link's heartbeat goes out once a second of *wall* time, so a SITL running K times faster
+    sees one every K simulated seconds: the GCS failsafe's timeout scales with K to stay a few
+    heartbeats long (within ArduPilot's 2 to 120 s range).
+    """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
+    gcs_timeout_s = min(120.0, max(5.0, GCS_HEARTBEATS_PER_TIMEOUT * speedup))
     # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
     return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
-            "GRIP_ENABLE": 1,
+            "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1,
             "WPNAV_SPEED": round(mission.safety.max_speed_mps * 100)}
 
 
@@ -75,7 +82,7 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
     from sim.faults_config import estimate_error_ned
     from sim.sitl import SitlAutopilot, SitlConfig
 
-    params = sitl_params(mission, world.arena.ceiling_m)
+    params = sitl_params(mission, world.arena.ceiling_m, speedup)
     params.update(faults.sitl_params() if faults is not None else {})
     params.update(sitl_params_override or {})
     config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
