@@ -15,6 +15,7 @@ import yaml
 from common.errors import InputError
 
 MAX_YAML_BYTES = 1_000_000
+MAX_YAML_NODES = 200_000
 
 
 class LineDict(dict):
@@ -47,6 +48,8 @@ class LineList(list):
 
 def _convert(node: yaml.Node, file: str) -> Any:
     line = node.start_mark.line + 1
+    if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)) and node.tag not in _COLLECTION_TAGS:
+        raise InputError(f"unsupported YAML tag {node.tag!r}", file=file, line=line)
     if isinstance(node, yaml.MappingNode):
         out = LineDict()
         out.line = line
@@ -73,6 +76,7 @@ def _convert(node: yaml.Node, file: str) -> Any:
     raise InputError(f"unsupported YAML tag {node.tag!r}", file=file, line=line)
 
 
+_COLLECTION_TAGS = {"tag:yaml.org,2002:map", "tag:yaml.org,2002:seq"}
 _PLAIN_SCALAR_TAGS = {f"tag:yaml.org,2002:{name}" for name in ("str", "int", "float", "bool", "null")}
 
 
@@ -101,8 +105,11 @@ def load_yaml_text(text: str, file: str = "<string>") -> Any:
                          line=line) from None
     except yaml.YAMLError as error:
         raise InputError(f"invalid YAML: {error}", file=file) from None
+    except RecursionError:
+        raise InputError("YAML nested too deeply", file=file) from None
     if node is None:
         raise InputError("file is empty", file=file, line=1)
+    _check_expanded_size(node, file)
     try:
         return _convert(node, file)
     except yaml.YAMLError as error:
@@ -110,6 +117,23 @@ def load_yaml_text(text: str, file: str = "<string>") -> Any:
                          line=node.start_mark.line + 1) from None
     except RecursionError:
         raise InputError("YAML nested too deeply", file=file) from None
+
+
+def _check_expanded_size(root: yaml.Node, file: str) -> None:
+    """Refuse documents whose aliases expand past MAX_YAML_NODES (a "billion laughs" bomb):
+    the composer shares an aliased node, but converting it copies it at every use."""
+    count, stack = 0, [root]
+    while stack:
+        node = stack.pop()
+        count += 1
+        if count > MAX_YAML_NODES:
+            raise InputError(f"more than {MAX_YAML_NODES} values once aliases are expanded", file=file,
+                             line=root.start_mark.line + 1)
+        if isinstance(node, yaml.MappingNode):
+            for key_node, value_node in node.value:
+                stack += (key_node, value_node)
+        elif isinstance(node, yaml.SequenceNode):
+            stack += node.value
 
 
 def load_yaml(path: str | Path) -> Any:
