@@ -15,7 +15,7 @@ perception:
   detector: oracle
   confidence_min: 0.5
   coast_s: 12.0          # the bush hides the victim for about 8 s
-  match_radius_m: 8.0    # the victim is somewhere in the yard beyond the search area
+  match_radius_m: 12.0   # the victim may be anywhere in the yard beyond the search area
 steps:
   - takeoff
   - goto: {site: search_area, via: [[5.0, -0.5]]}

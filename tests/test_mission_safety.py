@@ -1,0 +1,78 @@
+"""Faults in flight end with the vehicle safe: real MAVLink on loopback to the built-in SITL,
+run many times faster than real time."""
+from __future__ import annotations
+
+import json
+import textwrap
+
+import numpy as np
+
+from mission.dryrun import dry_run
+from mission.loader import load_mission
+from mission.outcome import exit_code
+from perception.camera import CameraIntrinsics
+
+SPEEDUP = 20.0
+CAMERA = CameraIntrinsics.d455(160, 120)
+
+
+def mission_file(tmp_path, *, min_battery_pct: float = 30, find_role: str = "doctor", find_timeout_s: float = 30):
+    path = tmp_path / "mission.yaml"
+    world = (__import__("pathlib").Path("missions/worlds/accident_response.yaml")).resolve()
+    path.write_text(textwrap.dedent(f"""\
+        name: fault_test
+        world: {world}
+        safety: {{min_battery_pct: {min_battery_pct}, hold_s: 1}}
+        steps:
+          - takeoff
+          - goto: hospital
+          - find: {{role: {find_role}, near: hospital, timeout_s: {find_timeout_s}}}
+          - rtl
+        """), encoding="utf-8")
+    return load_mission(path)
+
+
+def fly(mission, log_dir, faults=None):
+    sitls = []
+
+    def keep(sitl):
+        sitls.append(sitl)
+        if faults is not None:
+            faults(sitl)
+
+    summary = dry_run(mission, log_dir, speedup=SPEEDUP, intrinsics=CAMERA, sitl_faults=keep)
+    return summary, sitls[0].state
+
+
+def near_home(state) -> bool:
+    return float(np.linalg.norm(np.asarray(state.position_ned)[:2])) < 0.5
+
+
+def test_lost_link_mid_mission_ends_in_rtl_or_land(tmp_path):
+    def blackout(sitl):  # nothing in or out from 20 s of simulated time on, for long enough
+        sitl.faults.blackouts_s = [(20.0, 400.0)]
+
+    summary, state = fly(mission_file(tmp_path), tmp_path / "log", blackout)
+    assert summary["outcome"] == "link lost" and exit_code(summary) == 3
+    assert summary["reason"] == "vehicle link lost"
+    assert state.mode in ("RTL", "LAND"), state.mode
+    saved = json.loads((tmp_path / "log" / "summary.json").read_text())
+    assert saved["safety_events"][0]["guard"] == "Link alive"
+
+
+def test_battery_below_minimum_ends_in_rtl(tmp_path):
+    # the pack drains about 1 % per 8 s of hover: 97 % is crossed on the way to the hospital
+    summary, state = fly(mission_file(tmp_path, min_battery_pct=97), tmp_path / "log")
+    assert summary["outcome"] == "aborted" and exit_code(summary) == 1
+    assert "battery" in summary["reason"]
+    assert state.mode == "RTL" and not state.armed and near_home(state)
+    steps = {s["name"]: s["result"] for s in summary["steps"]}
+    assert "preempted" in steps.values() and "4 return to launch" not in steps
+
+
+def test_person_never_found_fails_the_step_and_lands_safe(tmp_path):
+    summary, state = fly(mission_file(tmp_path, find_role="nurse", find_timeout_s=20), tmp_path / "log")
+    assert summary["outcome"] == "aborted" and exit_code(summary) == 1
+    find = next(s for s in summary["steps"] if s["kind"] == "find")
+    assert find["result"] == "failed" and "timed out" in find["message"]
+    assert state.mode == "RTL" and not state.armed and near_home(state)
