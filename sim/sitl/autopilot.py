@@ -34,8 +34,12 @@ from sim.sitl.vehicle import Vehicle
 log = logging.getLogger(__name__)
 
 SYSTEM_ID, COMPONENT_ID = 1, 1
-LOOP_WAIT_S = 0.004          # longest the loop sleeps on the socket between batches (wall)
-MAX_BATCH_SIM_S = 0.5        # a stalled host makes the clock slow down, not jump
+# Wall time the loop sleeps on the socket between batches (it wakes at once when data arrives).
+# Messages carry the simulated time, so batching a few milliseconds costs nothing in accuracy.
+LOOP_WAIT_S = 0.005
+# Catch up at most this much wall time in one batch: a host stalled for longer makes the
+# simulated clock slow down (a consistent clock) rather than jump ahead.
+MAX_CATCH_UP_WALL_S = 0.2
 SCHEDULE_TICK_S = 0.01       # how often (simulated) the telemetry scheduler is consulted
 STATUSTEXT_KEEP = 200
 
@@ -168,8 +172,9 @@ class SitlAutopilot:
                 self._boot()
                 wall0, sim0, next_check_s = time.monotonic(), 0.0, 0.0
             target_s = sim0 + (time.monotonic() - wall0) * self.speedup
-            if target_s - self.vehicle.now_s > MAX_BATCH_SIM_S:
-                target_s = self.vehicle.now_s + MAX_BATCH_SIM_S
+            max_batch_s = max(0.5, MAX_CATCH_UP_WALL_S * self.speedup)
+            if target_s - self.vehicle.now_s > max_batch_s:
+                target_s = self.vehicle.now_s + max_batch_s
                 wall0, sim0 = time.monotonic(), target_s
             vehicle = self.vehicle
             while vehicle.now_s + dt <= target_s:
@@ -181,7 +186,7 @@ class SitlAutopilot:
                     next_check_s = vehicle.now_s + SCHEDULE_TICK_S
             self._publish_state()
             if self._transport is not None:
-                self._transport.wait(min(LOOP_WAIT_S, max(dt / self.speedup, 0.0005)))
+                self._transport.wait(LOOP_WAIT_S)
 
     def _send_due(self) -> None:
         now = self.vehicle.now_s
