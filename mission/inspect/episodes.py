@@ -46,7 +46,7 @@ class StepRun:
 
 @dataclass(frozen=True)
 class Fallback:
-    kind: str                  # coast, search, replan, timeout, not found, safety
+    kind: str                  # coast, search, replan, timeout, not found, safety, safe state
     start_s: float
     end_s: float | None
     step: str | None           # the step it happened in
@@ -114,7 +114,7 @@ def fallbacks(history: TreeHistory, summary: dict) -> list[Fallback]:
         elif node.name == SAFE_NAME:
             for stretch in running_intervals(history, node.id):
                 outcome = stretch.end_status.lower() if stretch.end_status else "still running"
-                add("safety", stretch.start_s, stretch.end_s, f"safe state for {stretch.duration_s(end_s):.1f} s "
+                add("safe state", stretch.start_s, stretch.end_s, f"ran for {stretch.duration_s(end_s):.1f} s "
                     f"({outcome})")
     for change in history.status_changes():
         node = history.nodes[change.node]

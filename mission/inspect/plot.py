@@ -200,12 +200,12 @@ def _draw_steps(ax: plt.Axes, key_ax: plt.Axes, log: FlightLog) -> None:
             end_ned = track.position_at(run.end_s)
             ax.plot(end_ned[1], end_ned[0], "s", ms=5, color=colour, mec="black", mew=0.5, zorder=7)
     fallbacks = episodes.fallbacks(log.history, log.summary)
-    preempted = [fallback for fallback in fallbacks if fallback.kind == "safety"]
+    preempted = [fallback for fallback in fallbacks if fallback.kind == "safe state"]
     for i, fallback in enumerate(preempted):
         at_ned = track.position_at(fallback.start_s)
         if at_ned is not None:
             ax.plot(at_ned[1], at_ned[0], "X", ms=10, color="red", mec="black", mew=0.5, zorder=8,
-                    label="safety preemption" if i == 0 else None)
+                    label="safe state began" if i == 0 else None)
     if fallbacks:
         t0_s = log.history.times_s[0]
         lines += ["", "Fallbacks"]

@@ -28,7 +28,7 @@ def report(log: FlightLog) -> str:
     taken = episodes.fallbacks(history, summary)
     for fallback in taken:
         where = f"  [{fallback.step}]" if fallback.step else ""
-        lines.append(f"  {_t(fallback.start_s, t0_s)} {fallback.kind:<9} {fallback.text}{where}")
+        lines.append(f"  {_t(fallback.start_s, t0_s)} {fallback.kind:<10} {fallback.text}{where}")
     if not taken:
         lines.append("  none: every step went as planned")
 
