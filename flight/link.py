@@ -327,7 +327,8 @@ class VehicleLink:
                 self._send(heartbeat)
             except OSError as error:
                 log.warning("heartbeat not sent: %s", error)
-            self._stop.wait(_HEARTBEAT_PERIOD_S)
+            # 1 Hz of vehicle time: a SITL at 10x must see the heartbeats its GCS failsafe expects.
+            self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
 
     def _read_loop(self) -> None:
         while not self._stop.is_set():

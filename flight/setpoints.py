@@ -2,17 +2,20 @@
 
 ArduCopter flies a position-only target at ``WPNAV_SPEED`` and ignores ``MAV_CMD_DO_CHANGE_SPEED``
 for it (the reference session: asked for 0.3 m/s, flew 1.95 m/s). So the speed has to live in
-the setpoints: a carrot moves along the path at ``speed_mps`` on the *vehicle's* clock (a SITL
-running faster than real time moves it faster in wall time, as it should) and is re-sent
-several times a second by a thread of its own. The carrot never gets more than ``lead_m`` ahead
-of the vehicle's own progress along the path, so a vehicle that fell behind catches up gently
-instead of sprinting, and each setpoint carries the carrot's velocity as a feed-forward so the
-vehicle keeps pace without lagging. The carrot speeds up and slows down at ``accel_mps2``: a
-carrot that started at full speed would leave the vehicle behind, and catching up means
-flying faster than asked.
+the setpoints: a carrot moves along the path on the *vehicle's* clock and is re-sent by a thread
+of its own, each setpoint carrying the carrot's velocity as a feed-forward. Four rules keep the
+vehicle at or under ``speed_mps``:
 
-The stream rate is per second of *vehicle* time (with a floor of ``rate_hz`` per wall second),
-so a SITL at 5x still sees ``rate_hz`` setpoints per simulated second.
+- the carrot speeds up and slows down at ``accel_mps2`` (a carrot that started at full speed
+  would leave the vehicle behind, and catching up means flying faster than asked);
+- the vehicle's position controller adds about ``lag_gain_per_s`` x (its lag behind the carrot)
+  to the feed-forward, so the carrot slows by that much while the vehicle lags;
+- the carrot is never more than ``lead_m`` ahead of the vehicle's progress along the path;
+- one step never covers more than two stream periods of vehicle time, so a stream that falls
+  behind a fast clock slows the carrot instead of letting it jump.
+
+The stream rate is ``rate_hz`` per second of vehicle time (and at least per wall second), so a
+SITL at 10x still sees ``rate_hz`` setpoints per simulated second.
 """
 from __future__ import annotations
 
@@ -33,23 +36,6 @@ MIN_RATE_HZ = 4.0
 MAX_WALL_RATE_HZ = 200.0     # a fast SITL does not get more than this per wall second
 _START_TOLERANCE_M = 0.1     # a path starting farther than this from the vehicle gets a first leg
 _BACKTRACK_WINDOW_M = 1.0    # how far behind its last progress the vehicle is looked for
-_CLOCK_WINDOW_S = 1.0        # wall seconds over which the vehicle clock's rate is measured
-
-
-class _ClockRate:
-    """How fast the vehicle clock runs against the wall clock (1 for a real vehicle, K for SITL x K)."""
-
-    def __init__(self) -> None:
-        self._samples: list[tuple[float, float]] = []
-
-    def update(self, wall_s: float, vehicle_s: float) -> float:
-        if np.isfinite(vehicle_s):
-            self._samples.append((wall_s, vehicle_s))
-        self._samples = [(w, v) for w, v in self._samples if wall_s - w <= _CLOCK_WINDOW_S]
-        if len(self._samples) < 2 or self._samples[-1][0] - self._samples[0][0] < 0.1 * _CLOCK_WINDOW_S:
-            return 1.0
-        (w0, v0), (w1, v1) = self._samples[0], self._samples[-1]
-        return max(1.0, (v1 - v0) / (w1 - w0))  # a stalled clock still gets the wall-clock rate
 
 
 class _Link(Protocol):
@@ -84,7 +70,6 @@ class PathStreamer:
         self._vehicle_s = 0.0
         self._last_vehicle_time_s: float | None = None
         self._position_ned = np.full(3, np.nan)
-        self._clock_rate = _ClockRate()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -183,7 +168,7 @@ class PathStreamer:
     def _tick(self) -> float:
         """Advance and send one setpoint; returns the vehicle clock's rate against the wall."""
         telemetry = self.link.telemetry
-        clock_rate = self._clock_rate.update(time.monotonic(), telemetry.vehicle_time_s)
+        clock_rate = telemetry.vehicle_clock_rate
         with self._lock:
             path = self._path
             if path is None:

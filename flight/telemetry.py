@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 
+from flight.clock import ClockRate
 from flight.connection import mavlink
 from flight.modes import is_armed, mode_name
 
@@ -76,6 +77,7 @@ class Telemetry:
     heartbeat_age_s: float            # wall seconds since the last vehicle HEARTBEAT (inf: none yet)
     heartbeat_count: int
     vehicle_time_s: float             # time_boot_ms / 1000 of the latest message that had it
+    vehicle_clock_rate: float         # vehicle seconds per wall second (SITL speed-up), >= 1
     ekf_flags: int
     position_ok: bool                 # EKF flags usable and LOCAL_POSITION_NED arriving
 
@@ -97,6 +99,7 @@ class TelemetryCache:
         self._heartbeat_monotonic_s: float | None = None
         self._heartbeat_count = 0
         self._vehicle_time_s = math.nan
+        self._clock_rate = ClockRate()
         self._ekf_flags = 0
         self._local_position_seen = False
         self._statustexts: deque[tuple[int, float, int, str]] = deque(maxlen=_STATUSTEXT_KEEP)
@@ -121,6 +124,7 @@ class TelemetryCache:
             time_boot_ms = getattr(msg, "time_boot_ms", None)
             if time_boot_ms:
                 self._vehicle_time_s = time_boot_ms / 1000.0
+                self._clock_rate.add(now, self._vehicle_time_s)
             handler = self._HANDLERS.get(msg.get_type())
             if handler is not None:
                 handler(self, msg, now)
@@ -195,6 +199,7 @@ class TelemetryCache:
 
     def _snapshot_locked(self) -> Telemetry:
         last_hb = self._heartbeat_monotonic_s
+        now = time.monotonic()
         return Telemetry(
             position_ned=self._position_ned,
             velocity_ned=self._velocity_ned,
@@ -205,9 +210,10 @@ class TelemetryCache:
             custom_mode=self._custom_mode,
             armed=is_armed(self._base_mode),
             home_ned=self._home_ned,
-            heartbeat_age_s=math.inf if last_hb is None else time.monotonic() - last_hb,
+            heartbeat_age_s=math.inf if last_hb is None else now - last_hb,
             heartbeat_count=self._heartbeat_count,
             vehicle_time_s=self._vehicle_time_s,
+            vehicle_clock_rate=self._clock_rate.rate(now),
             ekf_flags=self._ekf_flags,
             position_ok=self._local_position_seen and ekf_position_ok(self._ekf_flags),
         )

@@ -43,6 +43,7 @@ class MavlinkPeer:
         self.position_ned = np.zeros(3)
         self.target_ned: np.ndarray | None = None
         self.max_speed_mps = 0.0          # > 0: the kinematic vehicle chases position targets
+        self.heartbeat_period_s = 0.1     # ArduPilot sends 1 Hz; faster keeps the tests short
         self.mav = mavlink.MAVLink(self, srcSystem=system, srcComponent=component)
         if transport == "udp":
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -153,14 +154,14 @@ class MavlinkPeer:
                     handler(msg)
 
     def _heartbeat_loop(self) -> None:
-        while not self._stop.wait(0.2):
+        while not self._stop.wait(self.heartbeat_period_s):
             if self._heartbeat_on.is_set():
                 self.send_heartbeat()
 
     def _vehicle_loop(self) -> None:
-        """With ``max_speed_mps`` set: move toward the target and report LOCAL_POSITION_NED at 20 Hz."""
+        """With ``max_speed_mps`` set: move toward the target and report LOCAL_POSITION_NED at 100 Hz."""
         last_s = time.monotonic()
-        while not self._stop.wait(0.05):
+        while not self._stop.wait(0.01):
             now_s = time.monotonic()
             dt_s, last_s = (now_s - last_s) * self.speedup, now_s
             if self.max_speed_mps <= 0:

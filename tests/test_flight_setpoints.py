@@ -36,18 +36,21 @@ def test_streams_at_rate_flies_at_speed_and_stops(vehicle):
     path_ned = np.array([[0.0, 0.0, -1.5], [2.0, 0.0, -1.5], [2.0, 1.0, -1.5]])
     streamer.fly_path(path_ned, speed_mps=1.0)
     assert peer.wait_for(lambda: streamer.progress[0], 5.0)
+    assert peer.wait_for(lambda: np.allclose([_targets(peer)[-1].x, _targets(peer)[-1].y], [2.0, 1.0]), 1.0)
     flown = _targets(peer)
-    # Rate on the wall clock: >= 4 Hz (asked for 10).
-    wall_s = (flown[-1].peer_time_boot_ms - flown[0].peer_time_boot_ms) / 1000 / SPEEDUP
-    assert (len(flown) - 1) / wall_s >= 8.0
-    # Speed on the vehicle clock: 3 m at 1 m/s takes about 3 s, never much faster.
-    vehicle_s = (flown[-1].peer_time_boot_ms - flown[0].peer_time_boot_ms) / 1000
-    assert vehicle_s >= 2.6
+    times_s = np.array([m.peer_time_boot_ms for m in flown]) / 1000      # vehicle clock at receipt
+    # Rate: 10 per second of vehicle time (so 40 Hz of wall time at 4x), never under 4 Hz of wall.
+    vehicle_s = times_s[-1] - times_s[0]
+    assert (len(flown) - 1) / vehicle_s >= 8.0
+    assert (len(flown) - 1) / (vehicle_s / SPEEDUP) >= 4.0
+    # Speed on the vehicle clock: 3 m at 1 m/s takes at least 3 s (plus the ramps), never faster.
+    assert vehicle_s >= 3.0
     points = np.array([[m.x, m.y, m.z] for m in flown])
-    times_s = np.array([m.peer_time_boot_ms for m in flown]) / 1000
-    window = 5                                          # ~0.5 s of wall, 2 s of vehicle time
-    speeds = np.linalg.norm(points[window:] - points[:-window], axis=1) / (times_s[window:] - times_s[:-window])
-    assert speeds.max() <= 1.25
+    later = np.searchsorted(times_s, times_s + 1.5)                      # 1.5 s of vehicle time on
+    inside = later < len(flown)
+    speeds = (np.linalg.norm(points[later[inside]] - points[inside], axis=1)
+              / (times_s[later[inside]] - times_s[inside]))
+    assert speeds.max() <= 1.08   # receipt times jitter against the vehicle clock the carrot used
     assert np.allclose(points[-1], path_ned[-1], atol=1e-6)
     # Each setpoint carries the carrot's velocity as feed-forward, never above the speed.
     feedforward = np.array([[m.vx, m.vy, m.vz] for m in flown])
@@ -75,6 +78,18 @@ def test_carrot_waits_for_a_vehicle_that_does_not_move(vehicle):
     done, remaining_m = streamer.progress
     assert not done and remaining_m == pytest.approx(5.0, abs=0.01)
     streamer.stop()
+
+
+def test_companion_heartbeat_is_1_hz_of_vehicle_time(vehicle):
+    peer, link = vehicle
+    peer.max_speed_mps = 1e-9                        # streams LOCAL_POSITION_NED on its 4x clock
+    assert peer.wait_for(lambda: link.telemetry.vehicle_clock_rate > 3.5, 3.0)
+    assert link.telemetry.vehicle_clock_rate < 4.5
+    first = len(peer.received("HEARTBEAT"))
+    assert peer.wait_for(lambda: len(peer.received("HEARTBEAT")) >= first + 5, 2.5)
+    beats = peer.received("HEARTBEAT")[first:first + 5]
+    gaps_s = np.diff([m.peer_time_boot_ms for m in beats]) / 1000       # vehicle seconds
+    assert np.all((gaps_s > 0.7) & (gaps_s < 1.4))
 
 
 def test_rate_below_four_hz_is_refused(vehicle):

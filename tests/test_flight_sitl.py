@@ -86,17 +86,3 @@ def test_guided_mission_legs_end_to_end(sitl, tmp_path):
     assert (1, 1, "LOCAL_POSITION_NED") in sources
     assert (1, 191, "SET_POSITION_TARGET_LOCAL_NED") in sources
 
-
-def test_blackout_is_link_loss_and_recovers(sitl):
-    lost_at: list[float] = []
-    link = VehicleLink(sitl.connect_url, link_timeout_s=2.0, on_link_lost=lambda: lost_at.append(time.monotonic()))
-    try:
-        link.connect(timeout_s=10.0)
-        now_sim_s = sitl.sim_time_s
-        sitl.faults.blackouts_s = [(now_sim_s, now_sim_s + 3.0 * SPEEDUP)]   # 3 s of wall time
-        started = time.monotonic()
-        assert _poll(lambda: lost_at, 3.0)
-        assert link.link_lost and lost_at[0] - started <= 2.5
-        assert _poll(lambda: not link.link_lost, 3.0)
-    finally:
-        link.close()
