@@ -19,7 +19,8 @@ def test_gcs_heartbeat_loss_switches_to_rtl_after_fs_gcs_timeout():
         client.heartbeat_on.clear()
         stopped_s = sitl.sim_time_s
         state = wait_sim(sitl, lambda s: s.mode == "RTL", 10.0, "failsafe RTL")
-        assert state.gcs_failsafe and 4.0 < state.sim_time_s - stopped_s < 6.5
+        failsafe_s = next(t_s for t_s, _, text in sitl.statustexts if text == "GCS Failsafe")
+        assert state.gcs_failsafe and 4.0 < failsafe_s - stopped_s < 6.2
         hb = client.wait_message("HEARTBEAT", since=client.count(),
                                  where=lambda m: m.custom_mode == mavlink.COPTER_MODE_RTL)
         assert hb.system_status == mavlink.MAV_STATE_CRITICAL

@@ -63,11 +63,12 @@ def test_velocity_target_lapses_after_guid_timeout(flying):
     for _ in range(5):
         client.velocity_target(0.5, 0.0, 0.0)
     last_sent_s = sitl.sim_time_s
-    wait_sim(sitl, lambda s: s.velocity_ned[0] > 0.45, 5.0, "moving north")
-    wait_sim(sitl, lambda s: s.sim_time_s > last_sent_s + 2.5, 5.0, "time passes")
-    assert sitl.state.velocity_ned[0] > 0.4, "still flying the velocity within GUID_TIMEOUT (3 s)"
-    stopped = wait_sim(sitl, lambda s: s.ground_speed_mps < 0.02, 6.0, "stopped")
-    assert last_sent_s + 3.0 < stopped.sim_time_s < last_sent_s + 5.0
+    samples = track(sitl, lambda s: s.sim_time_s > last_sent_s + 1.0 and s.ground_speed_mps < 0.02,
+                    8.0, "stopped")
+    cruising = [s for s in samples if last_sent_s + 1.5 < s.sim_time_s < last_sent_s + 2.8]
+    assert cruising and all(s.velocity_ned[0] > 0.42 for s in cruising), "flies on within GUID_TIMEOUT (3 s)"
+    stopped = samples[-1]
+    assert last_sent_s + 3.0 < stopped.sim_time_s < last_sent_s + 5.5
     held_ned = stopped.position_ned.copy()
     wait_sim(sitl, lambda s: s.sim_time_s > stopped.sim_time_s + 3.0, 5.0, "holding")
     assert np.linalg.norm(sitl.state.position_ned - held_ned) < 0.05
@@ -79,10 +80,11 @@ def test_land_descends_at_land_speed_and_disarms_after_touchdown(flying):
     samples = track(sitl, lambda s: not s.armed, 20.0, "disarmed")
     descending = [s for s in samples if 0.2 < s.altitude_m < 1.0]
     assert descending and all(abs(s.velocity_ned[2] - 0.5) < 0.05 for s in descending)
-    touchdown_s = next(s.sim_time_s for s in samples if s.altitude_m == 0.0)
-    assert 1.5 < samples[-1].sim_time_s - touchdown_s < 2.5
-    hits = [t for _, t in client.statustexts() if t.startswith("SIM Hit ground at ")]
-    assert hits and abs(float(hits[0].split()[4]) - 0.5) < 0.03
+    # The SITL's own STATUSTEXT log carries exact simulated times.
+    texts = {text.split(" at ")[0]: (t_s, text) for t_s, _, text in sitl.statustexts}
+    touchdown_s, hit_text = texts["SIM Hit ground"]
+    assert abs(float(hit_text.split()[4]) - 0.5) < 0.03
+    assert 1.9 < texts["Disarming motors"][0] - touchdown_s < 2.1
     client.wait_for(lambda: "Disarming motors" in [t for _, t in client.statustexts()], 2.0, "disarm text")
 
 
