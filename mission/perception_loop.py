@@ -122,11 +122,16 @@ class PerceptionLoop:
             frame.target_px[role] = estimate.goal_px
 
     def _target_state(self, role: str, t_s: float) -> dict:
-        """The track as of the frame just processed (the goal is the filter's estimate)."""
+        """The track as of the frame just processed (the goal is the filter's estimate).
+
+        ``tentative``: seen, not yet confirmed by ``CONFIRM_FRAMES`` frames; ``unseen``: never
+        confirmed; otherwise the tracker's ``tracking``, ``coasting`` or ``lost``.
+        """
         tracker = self.trackers[role]
         state = tracker.state_at(t_s)
-        if role not in self.last_seen_s or (state == "tracking" and self.confirmations.get(role, 0) < CONFIRM_FRAMES):
-            return {"state": "unseen" if role not in self.last_seen_s else "tentative",
-                    "goal_ned": None, "last_seen_s": self.last_seen_s.get(role)}
+        if state == "tracking" and self.confirmations.get(role, 0) < CONFIRM_FRAMES:
+            return {"state": "tentative", "goal_ned": None, "last_seen_s": self.last_seen_s.get(role)}
+        if role not in self.last_seen_s:
+            return {"state": "unseen", "goal_ned": None, "last_seen_s": None}
         return {"state": state, "goal_ned": [*tracker.position_ne.tolist(), 0.0],
                 "last_seen_s": self.last_seen_s[role], "covariance_ne": tracker.covariance_ne.tolist()}

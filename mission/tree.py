@@ -91,7 +91,7 @@ def _step_subtree(step: Step, mission: Mission, ctx: MissionContext) -> Behaviou
 def _keep_in_sight(role: str, near: str, mission: Mission, ctx: MissionContext, standoff_m: float) -> Behaviour:
     """Tracked → coast on the last known goal → search around the site → not found."""
     search = Sequence(f"Search near {near}", memory=True, children=[
-        YawScan(ctx),
+        YawScan(ctx, role),
         ExpandingSquare(ctx, near, mission.sites_ne[near], fence=mission.safety.geofence),
     ])
     return Selector(f"{role.capitalize()} in sight", memory=False, children=[

@@ -92,24 +92,36 @@ class CoastToLastKnownGoal(MissionBehaviour):
 
 
 class YawScan(MissionBehaviour):
-    """Turn on the spot through a full circle, pausing at each heading so the camera can look."""
+    """Turn on the spot through a full circle, pausing at each heading so the camera can look.
 
-    def __init__(self, ctx: MissionContext, headings: int = 8, dwell_s: float = 1.5) -> None:
-        super().__init__("Yaw scan", ctx)
+    While the perception has a sighting it has not confirmed yet (``tentative``) the scan stays
+    on its heading: turning away would lose what it is about to confirm.
+    """
+
+    def __init__(self, ctx: MissionContext, role: str, headings: int = 8, dwell_s: float = 1.5) -> None:
+        super().__init__("Yaw scan", ctx, reads=(bb.target_key(role),))
+        self.role = role
         self.headings = headings
         self.dwell_s = dwell_s
-        self.start_s = 0.0
+        self.last_s = 0.0
+        self.looked_s = 0.0          # time spent looking, not counting pauses on a sighting
         self.hold_ned = np.zeros(3)
         self.first_yaw_rad = 0.0
 
     def initialise(self) -> None:
-        self.start_s = self.now_s()
+        self.last_s = self.now_s()
+        self.looked_s = 0.0
         self.hold_ned = self.position_ned()
         self.first_yaw_rad = float(self.read(bb.YAW_RAD, 0.0))
         self.ctx.stop_flying()
 
     def update(self) -> Status:
-        heading = int((self.now_s() - self.start_s) // self.dwell_s) + 1
+        now_s = self.now_s()
+        target = self.read(bb.target_key(self.role)) or {}
+        if target.get("state") != "tentative":
+            self.looked_s += now_s - self.last_s
+        self.last_s = now_s
+        heading = int(self.looked_s // self.dwell_s) + 1
         if heading >= self.headings:
             self.feedback_message = "scanned all round"
             return Status.SUCCESS

@@ -1,0 +1,79 @@
+"""The shipped missions, dry-run end to end: the CLI, the built-in SITL over MAVLink on
+loopback (20× real time), the simulated camera, the oracle detector, A* and the tree."""
+from __future__ import annotations
+
+import json
+
+import pytest
+from pymavlink import mavutil
+
+from mission.cli import main
+from mission.statuslog import read_tree_log
+
+SPEEDUP = "20"
+NODE_FIELDS = {"id", "name", "class", "parent", "status", "message", "ticked"}
+
+
+def dry_run(mission: str, log_dir) -> int:
+    return main(["dry-run", mission, "--speedup", SPEEDUP, "--log-dir", str(log_dir), "--quiet",
+                 "--camera-size", "160x120"])
+
+
+def assert_flown_safely(summary: dict) -> None:
+    assert summary["outcome"] == "succeeded", summary["reason"]
+    assert summary["steps"] and all(s["result"] == "succeeded" for s in summary["steps"])
+    for person, distance_m in summary["closest_horizontal_approach_m"].items():
+        assert distance_m >= 0.95, (person, distance_m)
+
+
+@pytest.fixture(scope="module")
+def accident_log(tmp_path_factory):
+    log_dir = tmp_path_factory.mktemp("accident")
+    assert dry_run("missions/accident_response.yaml", log_dir) == 0
+    return log_dir
+
+
+def test_accident_response_succeeds_and_keeps_the_standoff(accident_log):
+    summary = json.loads((accident_log / "summary.json").read_text())
+    assert_flown_safely(summary)
+    kinds = [s["kind"] for s in summary["steps"]]
+    assert kinds == ["takeoff", "goto", "find", "approach", "grip", "goto", "find", "approach", "grip",
+                     "goto", "rtl"]
+    assert summary["closest_horizontal_approach_m"]["doctor"] <= 1.5  # it did go to the doctor
+
+
+def test_log_directory_has_mission_tree_log_and_tlog(accident_log):
+    assert (accident_log / "mission.yaml").read_text().startswith("# Handover")
+    ticks = read_tree_log(accident_log / "tree.jsonl")
+    assert len(ticks) > 100
+    first = ticks[0]
+    assert {"time_s", "tick", "duration_ms", "nodes", "blackboard"} <= set(first)
+    assert all(NODE_FIELDS <= set(node) for node in first["nodes"])
+    assert "/vehicle/position_ned" in first["blackboard"]
+    assert [t["tick"] for t in ticks[:5]] == [0, 1, 2, 3, 4]
+    # ticks at 10 Hz on the vehicle's clock
+    period_s = (ticks[-1]["time_s"] - ticks[0]["time_s"]) / (len(ticks) - 1)
+    assert 0.09 < period_s < 0.13
+    tlog = mavutil.mavlink_connection(str(accident_log / "telemetry.tlog"))
+    types = set()
+    while (msg := tlog.recv_match()) is not None and len(types) < 50:
+        types.add(msg.get_type())
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "SET_POSITION_TARGET_LOCAL_NED"} <= types
+
+
+def test_search_and_locate_coasts_while_hidden_then_reacquires(tmp_path):
+    assert dry_run("missions/search_and_locate.yaml", tmp_path) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert_flown_safely(summary)
+    ticks = read_tree_log(tmp_path / "tree.jsonl")
+
+    def status(tick: dict, name: str) -> set[str]:
+        return {n["status"] for n in tick["nodes"] if n["name"] == name}
+
+    coasting = [t["tick"] for t in ticks if "RUNNING" in status(t, "Coast to last known victim goal")]
+    assert coasting, "the coast branch never ran"
+    reacquired = [t["tick"] for t in ticks if t["tick"] > coasting[-1] and "SUCCESS" in status(t, "Victim tracked?")]
+    assert reacquired, "the victim was not tracked again after the coast"
+    states = [t["blackboard"]["/targets/victim"]["state"] for t in ticks
+              if "/targets/victim" in t["blackboard"] and coasting[0] <= t["tick"] <= coasting[-1]]
+    assert "coasting" in states
