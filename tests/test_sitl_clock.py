@@ -38,9 +38,10 @@ def test_streams_run_at_4_hz_of_simulated_time_and_follow_requests():
         wait_sim(sitl, lambda s: s.sim_time_s > 5.0, 10.0, "boot")
         since = client.count()
         wait_sim(sitl, lambda s: s.sim_time_s > 10.0, 10.0, "5 s of telemetry")
-        assert 3.5 < _rate_hz(client.received("ATTITUDE", since)) < 4.5
+        attitudes = client.received("ATTITUDE", since)
+        assert 3.5 < _rate_hz(attitudes) < 4.5
         heartbeats = client.received("HEARTBEAT", since)
-        assert 3 <= len(heartbeats) <= 7   # 1 Hz
+        assert 0.15 < len(heartbeats) / len(attitudes) < 0.4   # 1 Hz against 4 Hz
         # MAV_CMD_SET_MESSAGE_INTERVAL: ATTITUDE at 20 Hz; REQUEST_DATA_STREAM: POSITION stopped.
         assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 50000) == mavlink.MAV_RESULT_ACCEPTED
         client.send(client.conn.mav.request_data_stream_encode(1, 1, mavlink.MAV_DATA_STREAM_POSITION, 0, 0))

@@ -8,12 +8,13 @@ every message is that clock.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import logging
 import math
 import threading
 import time
-from typing import Any, Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -23,7 +24,7 @@ from sim.sitl import modes
 from sim.sitl.commands import CommandHandler
 from sim.sitl.config import SitlConfig
 from sim.sitl.faults import SitlFaults
-from sim.sitl.geo import latlon_to_ned
+from sim.sitl.inbound import COMPONENT_ID, SYSTEM_ID, InboundHandler
 from sim.sitl.params import ParamStore
 from sim.sitl.state import VehicleState
 from sim.sitl.streams import MESSAGE_IDS, StreamScheduler
@@ -33,7 +34,6 @@ from sim.sitl.vehicle import Vehicle
 
 log = logging.getLogger(__name__)
 
-SYSTEM_ID, COMPONENT_ID = 1, 1
 # Wall time the loop sleeps on the socket between batches (it wakes at once when data arrives).
 # Messages carry the simulated time, so batching a few milliseconds costs nothing in accuracy.
 LOOP_WAIT_S = 0.005
@@ -81,9 +81,10 @@ class SitlAutopilot:
             raise InputError(str(error.args[0]), field="params") from None
         self.statustexts: list[tuple[float, int, str]] = []
         self._transport: Transport | None = None
-        self._mav = mavlink.MAVLink(_PacketWriter(self), srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
-        self._mav.robust_parsing = True
-        self._commands = CommandHandler(self)
+        self.mav = mavlink.MAVLink(_PacketWriter(self), srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
+        self.mav.robust_parsing = True
+        self.commands = CommandHandler(self)
+        self._inbound = InboundHandler(self)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._reboot_requested = False
@@ -92,8 +93,8 @@ class SitlAutopilot:
 
     def _boot(self) -> None:
         self.vehicle = Vehicle(self.config, self.params, self._statustext, self.faults)
-        self._telemetry = TelemetryBuilder(self._mav, self.vehicle, self.config)
-        self._streams = StreamScheduler(self.config.stream_rate_hz)
+        self.telemetry = TelemetryBuilder(self.mav, self.vehicle, self.config)
+        self.streams = StreamScheduler(self.config.stream_rate_hz)
         self._home_version_sent = -1
         self._publish_state()
 
@@ -143,18 +144,18 @@ class SitlAutopilot:
         name = MESSAGE_IDS.get(message_id)
         if name is None:
             return False
-        self._streams.set_message_interval(name, interval_us)
+        self.streams.set_message_interval(name, interval_us)
         return True
 
     def send_message_by_id(self, message_id: int) -> bool:
         if message_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            self._send(self._telemetry.autopilot_version())
+            self.send(self.telemetry.autopilot_version())
             return True
         name = MESSAGE_IDS.get(message_id)
-        msg = self._telemetry.build(name) if name else None
+        msg = self.telemetry.build(name) if name else None
         if msg is None:
             return False
-        self._send(msg)
+        self.send(msg)
         return True
 
     def request_reboot(self) -> None:
@@ -190,30 +191,30 @@ class SitlAutopilot:
 
     def _send_due(self) -> None:
         now = self.vehicle.now_s
-        for name in self._streams.due(now):
-            msg = self._telemetry.build(name)
+        for name in self.streams.due(now):
+            msg = self.telemetry.build(name)
             if msg is not None:
-                self._send(msg)
+                self.send(msg)
         if self.vehicle.home_version != self._home_version_sent and self.vehicle.boot.status.origin_set:
             # ArduPilot sends HOME_POSITION and GPS_GLOBAL_ORIGIN when they are (re)set, not streamed.
             self._home_version_sent = self.vehicle.home_version
             for name in ("GPS_GLOBAL_ORIGIN", "HOME_POSITION"):
-                self._send(self._telemetry.build(name))
+                self.send(self.telemetry.build(name))
 
-    def _send(self, msg: Any) -> None:
+    def send(self, msg: Any) -> None:
         try:
-            self._mav.send(msg)
+            self.mav.send(msg)
         except Exception:   # a packing error must not kill the autopilot thread
             log.exception("cannot send %s", msg.get_type())
 
     def _statustext(self, severity: int, text: str) -> None:
         self.statustexts.append((self.vehicle.now_s, severity, text))
         del self.statustexts[:-STATUSTEXT_KEEP]
-        msg = self._mav.statustext_encode(severity, text.encode()[:50], 0, 0)
+        msg = self.mav.statustext_encode(severity, text.encode()[:50], 0, 0)
         if self._deferred_texts is not None:
             self._deferred_texts.append(msg)
         else:
-            self._send(msg)
+            self.send(msg)
 
     def _publish_state(self) -> None:
         v, body = self.vehicle, self.vehicle.body
@@ -238,143 +239,22 @@ class SitlAutopilot:
         data = self._transport.recv()
         if not data:
             return
-        messages = self._mav.parse_buffer(data) or []
+        messages = self.mav.parse_buffer(data) or []
         for msg in messages:
             if self.faults.drops_incoming(self.vehicle.now_s):
                 continue
-            handler = getattr(self, "_on_" + msg.get_type().lower(), None)
-            if handler is not None:
-                handler(msg)
+            self._inbound.dispatch(msg)
 
-    def _for_us(self, msg: Any) -> bool:
-        return (getattr(msg, "target_system", 0) in (0, SYSTEM_ID)
-                and getattr(msg, "target_component", 0) in (0, COMPONENT_ID))
+    @contextlib.contextmanager
+    def statustexts_held(self) -> Iterator[list[Any]]:
+        """Collect the STATUSTEXT produced inside the block instead of sending it.
 
-    def _ack(self, msg: Any, command: int, result: int) -> None:
-        self._send(self._mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(),
-                                                msg.get_srcComponent()))
-
-    def _run_command(self, msg: Any, command: int, params: list[float]) -> None:
-        # ArduPilot answers at once and queues the explanations: the ACK goes out before the
-        # STATUSTEXT lines the command produced (reference: ACK result 4, then "Arm: ...").
-        self._deferred_texts = []
+        ArduPilot answers a command at once and queues the explanations, so the caller sends
+        the ACK first and then the held lines (reference: ACK result 4, then "Arm: ...").
+        """
+        held: list[Any] = []
+        self._deferred_texts = held
         try:
-            result = self._commands.handle(command, params)
+            yield held
         finally:
-            texts, self._deferred_texts = self._deferred_texts, None
-        self._ack(msg, command, result)
-        for text in texts:
-            self._send(text)
-
-    def _on_heartbeat(self, msg: Any) -> None:
-        # ArduCopter's GCS failsafe only counts heartbeats from MAV_GCS_SYSID (255 by default).
-        if msg.get_srcSystem() == int(self.params["MAV_GCS_SYSID"]):
-            self.vehicle.gcs_heartbeat()
-
-    def _on_command_long(self, msg: Any) -> None:
-        if not self._for_us(msg):
-            return
-        params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
-        self._run_command(msg, msg.command, params)
-
-    def _on_command_int(self, msg: Any) -> None:
-        if not self._for_us(msg):
-            return
-        params = [msg.param1, msg.param2, msg.param3, msg.param4, msg.x / 1e7, msg.y / 1e7, msg.z]
-        self._run_command(msg, msg.command, params)
-
-    def _on_set_mode(self, msg: Any) -> None:
-        if msg.target_system != SYSTEM_ID:
-            return
-        ok = (msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) and self.vehicle.set_mode(msg.custom_mode)
-        # ArduPilot acks SET_MODE with the message id in the command field.
-        self._ack(msg, mavlink.MAVLINK_MSG_ID_SET_MODE,
-                  mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED)
-
-    def _on_set_position_target_local_ned(self, msg: Any) -> None:
-        if not self._for_us(msg):
-            return
-        frame = msg.coordinate_frame
-        position = (msg.x, msg.y, msg.z)
-        velocity = (msg.vx, msg.vy, msg.vz)
-        v = self.vehicle
-        if frame in (mavlink.MAV_FRAME_BODY_NED, mavlink.MAV_FRAME_BODY_OFFSET_NED):
-            c, s = math.cos(v.yaw()), math.sin(v.yaw())
-            position = (msg.x * c - msg.y * s, msg.x * s + msg.y * c, msg.z)
-            velocity = (msg.vx * c - msg.vy * s, msg.vx * s + msg.vy * c, msg.vz)
-        if frame in (mavlink.MAV_FRAME_LOCAL_OFFSET_NED, mavlink.MAV_FRAME_BODY_NED,
-                     mavlink.MAV_FRAME_BODY_OFFSET_NED):
-            here = v.est_position()
-            position = (here[0] + position[0], here[1] + position[1], here[2] + position[2])
-        elif frame != mavlink.MAV_FRAME_LOCAL_NED:
-            return
-        self._apply_target(msg.type_mask, position, velocity, msg.yaw, msg.yaw_rate)
-
-    def _on_set_position_target_global_int(self, msg: Any) -> None:
-        if not self._for_us(msg):
-            return
-        cfg, v = self.config, self.vehicle
-        north, east = latlon_to_ned(msg.lat_int / 1e7, msg.lon_int / 1e7, cfg.origin_lat_deg, cfg.origin_lon_deg)
-        if msg.coordinate_frame in (mavlink.MAV_FRAME_GLOBAL_INT, mavlink.MAV_FRAME_GLOBAL):
-            down = cfg.origin_alt_m - msg.alt
-        elif msg.coordinate_frame in (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                                      mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT):
-            down = v.home_ned[2] - msg.alt
-        else:
-            return
-        self._apply_target(msg.type_mask, (north, east, down), (msg.vx, msg.vy, msg.vz), msg.yaw, msg.yaw_rate)
-
-    def _apply_target(self, type_mask: int, position: tuple[float, float, float],
-                      velocity: tuple[float, float, float], yaw: float, yaw_rate: float) -> None:
-        """GUIDED targets by type_mask (bits: 0-2 position, 3-5 velocity, 10 yaw, 11 yaw rate)."""
-        v = self.vehicle
-        if v.mode != modes.GUIDED:
-            return   # ArduCopter ignores setpoints outside GUIDED
-        use_position = not type_mask & 0b111
-        use_velocity = not type_mask & 0b111000
-        if not use_position and not use_velocity:
-            return   # acceleration-only targets are not simulated
-        v.guided.set_target(v, position if use_position else None, velocity if use_velocity else None,
-                            None if type_mask & 1024 else yaw, None if type_mask & 2048 else yaw_rate)
-
-    def _on_param_request_list(self, msg: Any) -> None:
-        if self._for_us(msg):
-            for entry in self.params:
-                self._send_param(entry)
-
-    def _on_param_request_read(self, msg: Any) -> None:
-        if not self._for_us(msg):
-            return
-        if msg.param_index >= 0:
-            entry = self.params.entry_at(msg.param_index)
-        else:
-            name = msg.param_id
-            entry = self.params.entry(name) if name in self.params else None
-        if entry is not None:
-            self._send_param(entry)
-
-    def _on_param_set(self, msg: Any) -> None:
-        name = msg.param_id
-        if not self._for_us(msg) or name not in self.params or not math.isfinite(msg.param_value):
-            return   # ArduPilot ignores unknown names
-        self.params.set(name, msg.param_value)
-        if name == "BATT_CAPACITY":
-            self.vehicle.battery.capacity_mah = self.params[name]
-        self._send_param(self.params.entry(name))
-
-    def _send_param(self, entry: Any) -> None:
-        self._send(self._mav.param_value_encode(entry.name.encode(), entry.value, entry.param_type,
-                                                len(self.params), entry.index))
-
-    def _on_request_data_stream(self, msg: Any) -> None:
-        if self._for_us(msg):
-            self._streams.set_stream_rate(msg.req_stream_id, msg.req_message_rate if msg.start_stop else 0)
-
-    def _on_timesync(self, msg: Any) -> None:
-        if msg.tc1 == 0:
-            self._send(self._mav.timesync_encode(int(self.vehicle.now_s * 1e9), msg.ts1))
-
-    def _on_mission_request_list(self, msg: Any) -> None:
-        if self._for_us(msg):   # no mission is held; answering keeps ground stations happy
-            self._send(self._mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                                      getattr(msg, "mission_type", 0)))
+            self._deferred_texts = None
