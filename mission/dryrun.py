@@ -25,6 +25,8 @@ EKF_READY_S = 2.0
 RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
 CEILING_CLEARANCE_M = 0.5
 GCS_HEARTBEATS_PER_TIMEOUT = 3
+# The handover vehicle's pack: at the SITL's 28 A hover draw it lasts about 10 minutes.
+BATTERY_CAPACITY_MAH = 5000
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 
 
@@ -39,7 +41,7 @@ def sitl_params(mission: Mission, ceiling_m: float, speedup: float = 1.0) -> dic
     gcs_timeout_s = min(120.0, max(5.0, GCS_HEARTBEATS_PER_TIMEOUT * speedup))
     # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
     return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
-            "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1,
+            "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
             "WPNAV_SPEED": round(mission.safety.max_speed_mps * 100)}
 
 
