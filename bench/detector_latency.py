@@ -11,6 +11,7 @@ pixel → world) on a rendered frame of ``missions/worlds/accident_response.yaml
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -35,20 +36,29 @@ from yolo11n_shaped import build_yolo11n_shaped, export_onnx  # noqa: E402
 WIDTH, HEIGHT = 640, 480
 
 
-def time_ms(call: Callable[[], object], frames: int, warm_up: int = 3) -> np.ndarray:
-    """Wall time of each of ``frames`` calls after ``warm_up`` untimed ones, in milliseconds."""
+def time_ms(call: Callable[[], object], frames: int, warm_up: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Wall and CPU time (all threads) of each of ``frames`` calls after ``warm_up`` untimed ones, ms.
+
+    On a shared machine the wall time grows with everyone else's load; the CPU time is the work
+    itself.
+    """
     for _ in range(warm_up):
         call()
-    times = []
+    wall, cpu = [], []
     for _ in range(frames):
-        start = time.perf_counter()
+        wall_start, cpu_start = time.perf_counter(), time.process_time()
         call()
-        times.append((time.perf_counter() - start) * 1e3)
-    return np.array(times)
+        wall.append((time.perf_counter() - wall_start) * 1e3)
+        cpu.append((time.process_time() - cpu_start) * 1e3)
+    return np.array(wall), np.array(cpu)
 
 
-def row(what: str, times_ms: np.ndarray) -> str:
-    return f"| {what} | {np.median(times_ms):.2f} | {np.percentile(times_ms, 90):.2f} |"
+def row(what: str, times_ms: tuple[np.ndarray, np.ndarray]) -> str:
+    wall, cpu = times_ms
+    return f"| {what} | {np.median(wall):.2f} | {np.percentile(wall, 90):.2f} | {np.median(cpu):.2f} |"
+
+
+TABLE_HEAD = "| {} | median wall ms | p90 wall ms | median CPU ms |\n|---|---|---|---|"
 
 
 def bench_input_size(model: torch.nn.Module, rgb: np.ndarray, size: int, frames: int) -> list[str]:
@@ -111,14 +121,15 @@ def main() -> int:
 
     rgb = np.random.default_rng(0).integers(0, 256, (HEIGHT, WIDTH, 3), dtype=np.uint8)
     model = build_yolo11n_shaped()
-    print(f"OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads, {args.frames} frames of {WIDTH}×{HEIGHT}")
+    print(f"OpenCV {cv2.__version__}, {cv2.getNumThreads()} threads, {args.frames} frames of {WIDTH}×{HEIGHT}, "
+          f"load average {os.getloadavg()[0]:.1f} at the start")
     rows = [line for size in (640, 320) for line in bench_input_size(model, rgb, size, args.frames)]
-    print("\n| input: stage (per frame) | median ms | p90 ms |")
-    print("|---|---|---|")
+    oracle_rows = bench_oracle_and_selection(args.frames * 10)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end\n")
+    print(TABLE_HEAD.format("input: stage (per frame)"))
     print("\n".join(rows))
-    print("\n| dry-run detection (per frame) | median ms | p90 ms |")
-    print("|---|---|---|")
-    print("\n".join(bench_oracle_and_selection(args.frames * 10)))
+    print("\n" + TABLE_HEAD.format("dry-run detection (per frame)"))
+    print("\n".join(oracle_rows))
     return 0
 
 
