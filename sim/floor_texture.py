@@ -1,9 +1,11 @@
 """The floor, lit and shadowed once and baked into a texture pyramid over the arena.
 
 Most of a forward camera's pixels show floor, so the floor must be cheap: its pattern, the
-static shadows and the contact darkening do not change from frame to frame, and a frame only
-looks them up. Each pixel reads the pyramid level whose texels match its footprint on the
-floor (a mipmap), so distant tiles blur to their average instead of shimmering.
+static shadows and the contact darkening do not change from frame to frame. The floor is a
+plane, so the map from image pixels to floor texels is a homography, and a frame draws the
+floor with OpenCV's perspective warp (bilinear). Each pixel takes the pyramid level whose
+texels match its footprint on the floor (a mipmap), so distant tiles blur to their average
+instead of shimmering; each level is warped only over the image rows that use it.
 """
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import math
 import cv2
 import numpy as np
 
+from perception.camera import CameraIntrinsics, CameraPose
 from sim import textures
 from sim.appearance import Appearance
 from sim.scene import Primitive
@@ -41,7 +44,6 @@ class FloorTexture:
 
     def __init__(self, world: World, appearance: Appearance, noise: textures.NoiseBank,
                  static: list[Primitive]) -> None:
-        self.noise = noise
         arena = world.arena
         size_n, size_e = arena.size_ne_m
         texel_m = max(_FINEST_TEXEL_M, math.sqrt(size_n * size_e / _MAX_TEXELS))
@@ -59,36 +61,50 @@ class FloorTexture:
         light = appearance.ambient * (1.0 - 0.5 * occlusion) + sun * (1.0 - shadow)
         lit = (albedo.reshape(rows, cols, 3) * light[..., None]).astype(np.float32)
 
-        levels = [lit]
-        while min(levels[-1].shape[:2]) > 16 and len(levels) < 7:
-            levels.append(cv2.resize(levels[-1], None, fx=0.5, fy=0.5,
-                                     interpolation=cv2.INTER_AREA))
-        # All levels in one table, so a frame does a single gather whatever the levels.
-        self._table = np.concatenate([lvl.reshape(-1, 3) for lvl in levels])
-        sizes = [lvl.shape[0] * lvl.shape[1] for lvl in levels]
-        self._offset = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int32)
-        self._rows = np.array([lvl.shape[0] for lvl in levels], dtype=np.int32)
-        self._cols = np.array([lvl.shape[1] for lvl in levels], dtype=np.int32)
-        self._inv_texel_n = np.array([lvl.shape[0] / size_n for lvl in levels], dtype=np.float32)
-        self._inv_texel_e = np.array([lvl.shape[1] / size_e for lvl in levels], dtype=np.float32)
+        self._levels = [lit]
+        while min(self._levels[-1].shape[:2]) > 16 and len(self._levels) < 7:
+            self._levels.append(cv2.resize(self._levels[-1], None, fx=0.5, fy=0.5,
+                                           interpolation=cv2.INTER_AREA))
         # A pixel uses the first level whose texel is at least 70 % of its footprint.
-        self._thresholds = (0.7 * texel_m * 2.0 ** np.arange(1, len(levels))).astype(np.float32)
-        self.texel_m = texel_m
+        self._thresholds = (0.7 * texel_m * 2.0 ** np.arange(1, len(self._levels))
+                            ).astype(np.float32)
+        self._size_ne = (size_n, size_e)
 
-    def sample(self, n: np.ndarray, e: np.ndarray, footprint_m: np.ndarray) -> np.ndarray:
-        """Lit floor colour (K×3) at floor points, from the level matching ``footprint_m``."""
-        level = np.searchsorted(self._thresholds, footprint_m)
-        i = ((n - self.origin_ne[0]) * self._inv_texel_n[level]).astype(np.int32)
-        j = ((e - self.origin_ne[1]) * self._inv_texel_e[level]).astype(np.int32)
-        rows, cols = self._rows[level], self._cols[level]
-        np.clip(i, 0, rows - 1, out=i)
-        np.clip(j, 0, cols - 1, out=j)
-        # np.take on rows is several times faster than fancy indexing a 2-D table.
-        colour = np.take(self._table, self._offset[level] + i * cols + j, axis=0)
-        # Close up, texels are several pixels wide: add grain finer than a texel there.
-        near = np.flatnonzero(footprint_m < self.texel_m)
-        if len(near):
-            weight = 1.0 - footprint_m[near] / self.texel_m
-            grain = self.noise.fine_at(n[near], e[near], 160.0) - 0.5
-            colour[near] *= (1.0 + 0.25 * weight * grain)[:, None]
-        return colour
+    def _pixel_to_texel(self, level: int, intrinsics: CameraIntrinsics, pose: CameraPose,
+                        first_row: int) -> np.ndarray:
+        """The homography from output pixels (x, y from ``first_row``) to texels of ``level``."""
+        k = intrinsics
+        # Output pixel (x, y) has its centre at (x + 0.5, y + 0.5) in camera.py's convention.
+        pixel_to_ray = np.array([[1.0 / k.fx, 0.0, (0.5 - k.cx) / k.fx],
+                                 [0.0, 1.0 / k.fy, (first_row + 0.5 - k.cy) / k.fy],
+                                 [0.0, 0.0, 1.0]])
+        n0, e0, d0 = (float(x) for x in pose.position_ned)
+        # A ray (dn, de, dd) from the camera meets the floor at (n0 - d0*dn/dd, e0 - d0*de/dd).
+        ray_to_floor = np.array([[-d0, 0.0, n0], [0.0, -d0, e0], [0.0, 0.0, 1.0]])
+        rows, cols = self._levels[level].shape[:2]
+        sn, se = rows / self._size_ne[0], cols / self._size_ne[1]
+        floor_to_texel = np.array([[0.0, se, -self.origin_ne[1] * se - 0.5],
+                                   [sn, 0.0, -self.origin_ne[0] * sn - 0.5],
+                                   [0.0, 0.0, 1.0]])
+        return floor_to_texel @ ray_to_floor @ pose.world_from_camera @ pixel_to_ray
+
+    def draw(self, out: np.ndarray, on_floor: np.ndarray, footprint_m: np.ndarray,
+             intrinsics: CameraIntrinsics, pose: CameraPose) -> None:
+        """Write the lit floor into ``out`` (H×W×3) where ``on_floor``; ``footprint_m`` is the
+        width of each pixel on the floor."""
+        level = np.searchsorted(self._thresholds, footprint_m).astype(np.int8)
+        # Which levels each row uses, from per-row extremes (cheaper than a mask per level).
+        lowest = np.where(on_floor, level, np.int8(127)).min(axis=1)
+        highest = np.where(on_floor, level, np.int8(-1)).max(axis=1)
+        width = out.shape[1]
+        for k in range(len(self._levels)):
+            rows = np.flatnonzero((lowest <= k) & (highest >= k))
+            if not len(rows):
+                continue
+            r0, r1 = int(rows[0]), int(rows[-1]) + 1
+            warp = self._pixel_to_texel(k, intrinsics, pose, r0)
+            band = cv2.warpPerspective(self._levels[k], warp, (width, r1 - r0),
+                                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                       borderMode=cv2.BORDER_REPLICATE)
+            mine = on_floor[r0:r1] & (level[r0:r1] == k)
+            np.copyto(out[r0:r1], band, where=mine[:, :, None])

@@ -34,6 +34,8 @@ _NEAR_M = 0.02
 _FENCE_HEIGHT_M = 1.8
 
 _FLOOR, _WALL_N, _WALL_E, _CEILING, _SKY, _SHAPE = range(6)
+# The 12 edges of a bounding box whose 8 corners are numbered by bits (x, y, z) = (4, 2, 1).
+_BOX_EDGES = np.array([(i, i | bit) for i in range(8) for bit in (1, 2, 4) if not i & bit])
 
 
 def _put_rows(colour: np.ndarray, pixels: np.ndarray, rgb: np.ndarray) -> None:
@@ -128,7 +130,7 @@ class Renderer:
             winner[sub][wins] = index
             surface[sub][wins] = _SHAPE
 
-        rgb = self._shade(origin, dx, dy, dz, zbuf, surface, winner, primitives, rects, t_s)
+        rgb = self._shade(pose, origin, dx, dy, dz, zbuf, surface, winner, primitives, rects, t_s)
         depth_m = np.where(np.isfinite(zbuf), zbuf, 0.0).astype(np.float32)
         people = self._person_boxes(pose, origin, primitives, winner, t_s)
         return Frame(rgb=rgb, depth_m=depth_m, people=people, t_s=float(t_s), pose=pose)
@@ -183,19 +185,27 @@ class Renderer:
                      ) -> tuple[int, int, int, int] | None:
         """Pixel rows/columns (r0, r1, c0, c1) a bounding box covers; None when out of view.
 
-        With ``clip=False`` the rectangle may reach past the image (at most one image size
-        beyond each side), for measuring how much of a body lies outside it.
+        A box reaching behind the camera is cut at the near plane first (where its edges
+        cross it), so a tall pillar beside the camera still gets a tight rectangle. With
+        ``clip=False`` the rectangle may reach past the image (at most one image size beyond
+        each side), for measuring how much of a body lies outside it.
         """
         k = self.intrinsics
         cam = pose.world_to_camera(corners_ned)
-        if np.all(cam[:, 2] <= _NEAR_M):
+        z = cam[:, 2]
+        front = z > _NEAR_M
+        if not front.any():
             return None
-        lo_u, hi_u, lo_v, hi_v = -k.width, 2 * k.width, -k.height, 2 * k.height
-        if np.all(cam[:, 2] > _NEAR_M):
-            u = k.fx * cam[:, 0] / cam[:, 2] + k.cx
-            v = k.fy * cam[:, 1] / cam[:, 2] + k.cy
-            lo_u, hi_u = max(lo_u, np.floor(u.min())), min(hi_u, np.ceil(u.max()))
-            lo_v, hi_v = max(lo_v, np.floor(v.min())), min(hi_v, np.ceil(v.max()))
+        if not front.all():
+            a, b = _BOX_EDGES[:, 0], _BOX_EDGES[:, 1]
+            crossing = front[a] != front[b]
+            a, b = a[crossing], b[crossing]
+            frac = (_NEAR_M - z[a]) / (z[b] - z[a])
+            cam = np.vstack([cam[front], cam[a] + frac[:, None] * (cam[b] - cam[a])])
+        u = k.fx * cam[:, 0] / cam[:, 2] + k.cx
+        v = k.fy * cam[:, 1] / cam[:, 2] + k.cy
+        lo_u, hi_u = max(-k.width, np.floor(u.min())), min(2 * k.width, np.ceil(u.max()))
+        lo_v, hi_v = max(-k.height, np.floor(v.min())), min(2 * k.height, np.ceil(v.max()))
         if clip:
             lo_u, hi_u = max(lo_u, 0), min(hi_u, k.width)
             lo_v, hi_v = max(lo_v, 0), min(hi_v, k.height)
@@ -204,10 +214,12 @@ class Renderer:
         return int(lo_v), int(hi_v), int(lo_u), int(hi_u)
 
     # -- pass 2: shading --------------------------------------------------------------------
-    def _shade(self, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
+    def _shade(self, pose: CameraPose, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
+               dz: np.ndarray,
                zbuf: np.ndarray, surface: np.ndarray, winner: np.ndarray,
                primitives: list[Primitive], rects: list, t_s: float) -> np.ndarray:
         height, width = zbuf.shape
+        origin = origin.astype(np.float32)  # keeps the shading arithmetic in float32
         colour = np.empty((height * width, 3), dtype=np.float32)
         flat_surface = surface.ravel()
         fx = self.intrinsics.fx
@@ -219,14 +231,13 @@ class Renderer:
 
         def lit(albedo: np.ndarray, normals: np.ndarray) -> np.ndarray:
             upness = -normals[:, 2]
-            diffuse = np.maximum(normals @ light_dir, 0.0)
+            diffuse = np.maximum(normals[:, 0] * light_dir[0] + normals[:, 1] * light_dir[1]
+                                 + normals[:, 2] * light_dir[2], 0.0)
             light = app.ambient * (0.85 + 0.15 * upness) + app.key_light * diffuse
             return albedo * light[:, None]
 
-        floor_px = np.flatnonzero(flat_surface == _FLOOR)
-        if len(floor_px):
-            _put_rows(colour, floor_px, self._shade_floor(origin, rays(floor_px), zbuf.ravel()[floor_px],
-                                                 self._ray_length.ravel()[floor_px], t_s))
+        image = colour.reshape(height, width, 3)
+        self._shade_floor(image, zbuf, dx, dy, dz, surface == _FLOOR, pose, t_s)
         for kind in (_WALL_N, _WALL_E):
             px = np.flatnonzero(flat_surface == kind)
             if len(px):
@@ -255,30 +266,45 @@ class Renderer:
             p_world = origin + depth[:, None] * d
             p_local = prim.to_local(p_world)
             normals = prim.normals_world(p_local)
-            cos_view = np.abs(np.sum(normals * d, axis=1)) / self._ray_length.ravel()[px]
+            cos_view = np.abs(np.einsum("ij,ij->i", normals, d)) / self._ray_length.ravel()[px]
             footprint = depth * self._ray_length.ravel()[px] / fx / np.maximum(cos_view, 0.15)
             hits = SurfaceHits(p_world, p_local, normals, footprint)
             albedo = prim.material.albedo(hits, self.noise)
             _put_rows(colour, px, lit(albedo, prim.material.shading_normals(hits, self.noise)))
 
-        image = colour.reshape(height, width, 3)
         image *= self._gain
         image += self._offset
         np.clip(image, 0.0, 255.0, out=image)
         return image.astype(np.uint8)
 
-    def _shade_floor(self, origin: np.ndarray, d: np.ndarray, depth: np.ndarray,
-                     ray_length: np.ndarray, t_s: float) -> np.ndarray:
-        n = float(origin[0]) + depth * d[:, 0]
-        e = float(origin[1]) + depth * d[:, 1]
+    def _shade_floor(self, image: np.ndarray, zbuf: np.ndarray, dx: np.ndarray,
+                     dy: np.ndarray, dz: np.ndarray, on_floor: np.ndarray, pose: CameraPose,
+                     t_s: float) -> None:
         # A pixel's width on the floor grows with distance and with how obliquely it looks.
-        footprint = depth * ray_length * ray_length / (self.intrinsics.fx
-                                                         * np.maximum(np.abs(d[:, 2]), 0.15))
-        colour = self._floor.sample(n, e, footprint)
-        darkening = self._person_shadows.darkening(n, e, t_s)
-        if darkening is not None:
-            colour *= darkening[:, None]
-        return colour
+        with np.errstate(invalid="ignore"):
+            footprint = zbuf * self._ray_length ** 2 / (self.intrinsics.fx
+                                                        * np.maximum(np.abs(dz), 0.05))
+        self._floor.draw(image, on_floor, footprint, self.intrinsics, pose)
+        # People's shadows move: darken the floor near each person, in that patch of image only.
+        origin = pose.position_ned
+        for feet_ne, tip_ne in self._person_shadows.streaks(t_s):
+            lo, hi = self._person_shadows.bounds(feet_ne, tip_ne)
+            corners = np.array([[n, e, 0.0] for n in (lo[0], hi[0]) for e in (lo[1], hi[1])
+                                for _ in range(2)])
+            rect = self._screen_rect(corners, pose, clip=True)
+            if rect is None:
+                continue
+            r0, r1, c0, c1 = rect
+            rows, cols = np.nonzero(on_floor[r0:r1, c0:c1])
+            if not len(rows):
+                continue
+            rows += r0
+            cols += c0
+            depth = zbuf[rows, cols]
+            n = origin[0] + depth * dx[rows, cols]
+            e = origin[1] + depth * dy[rows, cols]
+            factor = self._person_shadows.darkening(n, e, feet_ne, tip_ne)
+            image[rows, cols] *= factor[:, None]
 
     def _shade_wall(self, p: np.ndarray, kind: int, lit) -> np.ndarray:
         app = self.appearance
@@ -321,11 +347,12 @@ class Renderer:
         boxes: list[PersonBox] = []
         for index, person in enumerate(self.world.people):
             parts = [p for p in primitives if p.owner == index]
-            corners = np.vstack([p.corners_ned for p in parts])
-            rect = self._screen_rect(corners, pose, clip=False)
-            if rect is None:
+            part_rects = [r for r in (self._screen_rect(p.corners_ned, pose, clip=False)
+                                      for p in parts) if r is not None]
+            if not part_rects:
                 continue
-            r0, r1, c0, c1 = rect
+            r0, c0 = (min(r[i] for r in part_rects) for i in (0, 2))
+            r1, c1 = (max(r[i] for r in part_rects) for i in (1, 3))
             stride = max(1, int(np.ceil(np.sqrt((r1 - r0) * (c1 - c0) / _SILHOUETTE_SAMPLES))))
             rows = np.arange(r0, r1, stride)
             cols = np.arange(c0, c1, stride)

@@ -79,7 +79,7 @@ class Primitive:
         return raycast.intersect_capsule(o, lx, ly, lz, *params)
 
     def to_local(self, p_world: np.ndarray) -> np.ndarray:
-        return (p_world - self.centre_ned) @ self.local_from_world.T
+        return _apply(self._matrix32, p_world - self.centre_ned.astype(np.float32))
 
     def normals_world(self, p_local: np.ndarray) -> np.ndarray:
         """Unit outward normals in the world at local surface points (K×3)."""
@@ -92,8 +92,19 @@ class Primitive:
         else:
             n_local = raycast.normal_capsule(p_local, self.params[0], self.params[1])
         # Normals map by the transpose of the world-to-local map.
-        n_world = n_local @ self.local_from_world
-        return n_world / np.maximum(np.linalg.norm(n_world, axis=1, keepdims=True), 1e-9)
+        n_world = _apply(self._matrix32.T, n_local.astype(np.float32, copy=False))
+        length = np.sqrt(np.einsum("ij,ij->i", n_world, n_world))
+        return n_world / np.maximum(length, 1e-9)[:, None]
+
+
+def _apply(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``points @ matrix.T`` for K×3 points, column by column: NumPy's matmul is slow for
+    tall, thin arrays like these."""
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    out = np.empty(points.shape, dtype=np.float32)
+    for row in range(3):
+        out[:, row] = matrix[row, 0] * x + matrix[row, 1] * y + matrix[row, 2] * z
+    return out
 
 
 def _yawed_frame(yaw_rad: float, scale: np.ndarray | None = None) -> np.ndarray:

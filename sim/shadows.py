@@ -79,25 +79,27 @@ class PersonShadows:
         # Share of the floor's light that a full shadow removes.
         self._depth = appearance.shadow_strength * sun / (sun + appearance.ambient)
 
-    def darkening(self, n: np.ndarray, e: np.ndarray, t_s: float) -> np.ndarray | None:
-        """Brightness factor (K, 0..1) at floor points, or None where no shadow falls."""
-        factor = None
+    def streaks(self, t_s: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Each person's shadow on the floor at ``t_s``: from the feet (n, e) to the tip."""
+        out = []
         for person in self.people:
             feet = person.position_at(t_s)[:2]
-            tip = feet + self._streak_per_m * person.height_m
-            lo = np.minimum(feet, tip) - 0.5
-            hi = np.maximum(feet, tip) + 0.5
-            idx = np.flatnonzero((n > lo[0]) & (n < hi[0]) & (e > lo[1]) & (e < hi[1]))
-            if not len(idx):
-                continue
-            q = np.stack([n[idx], e[idx]], axis=1) - feet
-            axis = tip - feet
-            along = np.clip(q @ axis / max(float(axis @ axis), 1e-9), 0.0, 1.0)
-            distance = np.linalg.norm(q - along[:, None] * axis, axis=1)
-            streak = np.clip(1.5 - distance / _PERSON_SHADOW_HALF_WIDTH_M, 0.0, 1.0)
-            contact = np.exp(-np.linalg.norm(q, axis=1) / 0.2)
-            dark = np.maximum(streak * self._depth, 0.4 * contact)
-            if factor is None:
-                factor = np.ones(len(n), dtype=np.float32)
-            factor[idx] = np.minimum(factor[idx], 1.0 - dark)
-        return factor
+            out.append((feet, feet + self._streak_per_m * person.height_m))
+        return out
+
+    @staticmethod
+    def bounds(feet_ne: np.ndarray, tip_ne: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (north, east) box outside which a shadow darkens nothing."""
+        margin = 1.5 * _PERSON_SHADOW_HALF_WIDTH_M + 0.3
+        return np.minimum(feet_ne, tip_ne) - margin, np.maximum(feet_ne, tip_ne) + margin
+
+    def darkening(self, n: np.ndarray, e: np.ndarray, feet_ne: np.ndarray,
+                  tip_ne: np.ndarray) -> np.ndarray:
+        """Brightness factor (K, 0..1) at floor points from one person's shadow and feet."""
+        q = np.stack([n, e], axis=1) - feet_ne
+        axis = tip_ne - feet_ne
+        along = np.clip(q @ axis / max(float(axis @ axis), 1e-9), 0.0, 1.0)
+        distance = np.linalg.norm(q - along[:, None] * axis, axis=1)
+        streak = np.clip(1.5 - distance / _PERSON_SHADOW_HALF_WIDTH_M, 0.0, 1.0)
+        contact = np.exp(-np.linalg.norm(q, axis=1) / 0.2)
+        return 1.0 - np.maximum(streak * self._depth, 0.4 * contact)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-_SIZE = 256
+_BITS = 8
+_SIZE = 1 << _BITS
 _MASK = _SIZE - 1
 
 
@@ -44,7 +45,8 @@ class NoiseBank:
                 texels_per_m: float) -> np.ndarray:
         i = (a * texels_per_m).astype(np.int32) & _MASK
         j = (b * texels_per_m).astype(np.int32) & _MASK
-        return texture[i, j]
+        # One flat take is much faster than indexing the 2-D texture with two arrays.
+        return np.take(texture.ravel(), (i << _BITS) | j)
 
     def fine_at(self, a: np.ndarray, b: np.ndarray, texels_per_m: float) -> np.ndarray:
         return self._sample(self.fine, a, b, texels_per_m)
@@ -54,7 +56,8 @@ class NoiseBank:
 
     def cell_random(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Three random numbers in 0..1 per integer cell (N×3), the same every time."""
-        return self.table[i.astype(np.int32) & 63, j.astype(np.int32) & 63]
+        flat = ((i.astype(np.int32) & 63) << 6) | (j.astype(np.int32) & 63)
+        return np.take(self.table.reshape(-1, 3), flat, axis=0)
 
 
 def _line_mask(coord: np.ndarray, period_m: float, width_m: float,
