@@ -195,9 +195,11 @@ class VehicleLink:
         self.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, [0, 0, 0, 0, 0, 0, altitude_m])
 
     def land(self) -> None:
+        """LAND: descend at LAND_SPEED where the vehicle is; ArduCopter disarms after touch-down."""
         self.set_mode("LAND")
 
     def rtl(self) -> None:
+        """RTL: ArduCopter first climbs to RTL_ALT (15 m by default: check it against the ceiling)."""
         self.set_mode("RTL")
 
     def gripper(self, grab: bool) -> None:
@@ -223,15 +225,15 @@ class VehicleLink:
     def get_param(self, name: str) -> float:
         """Read a parameter (PARAM_REQUEST_READ, answered by PARAM_VALUE)."""
         param_id = self._param_id(name)
-        reply = self._param_request(f"PARAM_REQUEST_READ {name}", param_id, lambda: self._conn.mav.param_request_read_encode(
-            *self.vehicle_ids, param_id.encode(), -1))
+        reply = self._param_request(f"PARAM_REQUEST_READ {name}", param_id,
+                                    lambda mav: mav.param_request_read_encode(*self.vehicle_ids, param_id.encode(), -1))
         return float(reply.param_value)
 
     def set_param(self, name: str, value: float) -> float:
         """Write a parameter and return the value the vehicle confirms in PARAM_VALUE."""
         param_id = self._param_id(name)
         first_seq = self._cache.statustext_seq
-        reply = self._param_request(f"PARAM_SET {name}", param_id, lambda: self._conn.mav.param_set_encode(
+        reply = self._param_request(f"PARAM_SET {name}", param_id, lambda mav: mav.param_set_encode(
             *self.vehicle_ids, param_id.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32))
         confirmed = float(reply.param_value)
         if np.float32(confirmed) != np.float32(value):
@@ -291,9 +293,11 @@ class VehicleLink:
             raise ValueError(f"parameter name {name!r} must be 1 to {_PARAM_ID_MAX_LEN} characters")
         return name.upper()
 
-    def _param_request(self, what: str, param_id: str, encode: Callable[[], object]):
+    def _param_request(self, what: str, param_id: str, encode: Callable[[object], object]):
+        """Send ``encode(mav)`` until a PARAM_VALUE for ``param_id`` answers it."""
         self._require_link()
-        return acks.request_reply(self._router, ("PARAM_VALUE", param_id), lambda attempt: self._send(encode()),
+        return acks.request_reply(self._router, ("PARAM_VALUE", param_id),
+                                  lambda attempt: self._send(encode(self._conn.mav)),
                                   what=what, timeout_s=self.ack_timeout_s, retries=self.ack_retries)
 
     def _send_command_long(self, command: int, params: Sequence[float], confirmation: int) -> None:
