@@ -1,6 +1,7 @@
 """Built-in SITL clock and links: speedup, stream rates on the simulated clock, reconnects, UDP."""
 from __future__ import annotations
 
+import socket
 import time
 
 import pytest
@@ -83,6 +84,23 @@ def test_udpin_listener_answers_the_client_that_speaks_first():
         hb = client.wait_message("HEARTBEAT", timeout_s=3.0)
         assert hb.type == mavlink.MAV_TYPE_QUADROTOR
         assert client.set_mode(mavlink.COPTER_MODE_LAND) == mavlink.MAV_RESULT_ACCEPTED
+    finally:
+        client.close()
+        sitl.stop()
+
+
+def test_udpout_sends_to_a_listening_client():
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    sitl = SitlAutopilot(f"udpout:127.0.0.1:{port}", speedup=20.0, config=SitlConfig(ekf_ready_s=1.0))
+    client = SitlClient(f"udpin:127.0.0.1:{port}", 20.0)
+    sitl.start()
+    try:
+        assert sitl.connect_url == f"udpin:127.0.0.1:{port}"
+        assert client.wait_message("HEARTBEAT", timeout_s=3.0).type == mavlink.MAV_TYPE_QUADROTOR
+        assert client.set_mode(mavlink.COPTER_MODE_BRAKE) == mavlink.MAV_RESULT_ACCEPTED
     finally:
         client.close()
         sitl.stop()
