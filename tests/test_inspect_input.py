@@ -1,0 +1,140 @@
+"""``inspect`` on a log made here by ticking a real py_trees tree through the status log writer:
+the schema, the tree and blackboard at a time, and one clear line for every kind of bad log."""
+from __future__ import annotations
+
+import json
+
+import py_trees
+import pytest
+from py_trees.common import Access, Status
+
+from mission.cli import main
+from mission.inspect.history import read_history
+from mission.inspect.logdir import open_log_dir
+from mission.inspect.report import at_time
+from mission.statuslog import SUMMARY, TREE_LOG, TreeLog, node_type, write_summary
+from log_schema import schema_validator
+
+TICK_S = 0.1
+
+
+class Counter(py_trees.behaviour.Behaviour):
+    """RUNNING for ``ticks`` ticks, then SUCCESS; posts its count on the blackboard."""
+
+    def __init__(self, name: str, ticks: int) -> None:
+        super().__init__(name)
+        self.ticks = ticks
+        self.count = 0
+        self.board = self.attach_blackboard_client(name=name)
+        self.board.register_key(key="/test/count", access=Access.WRITE)
+
+    def update(self) -> Status:
+        self.count += 1
+        self.board.set("/test/count", self.count)
+        if self.count > self.ticks:
+            self.feedback_message = "done"
+            return Status.SUCCESS
+        self.feedback_message = f"{self.count} of {self.ticks}"
+        return Status.RUNNING
+
+
+def write_log(log_dir, ticks: int = 6) -> py_trees.behaviour.Behaviour:
+    """A small tree ticked ``ticks`` times into ``log_dir`` (status log and summary)."""
+    py_trees.blackboard.Blackboard.clear()
+    root = py_trees.composites.Selector("Root", memory=False, children=[
+        py_trees.composites.Sequence("Work", memory=True, children=[
+            py_trees.behaviours.Success("Check"), Counter("Count", 3)]),
+        py_trees.behaviours.Failure("Give up"),
+    ])
+    log_dir.mkdir(parents=True, exist_ok=True)
+    tree_log = TreeLog(log_dir / TREE_LOG, root)
+    previous: dict = {}
+    for tick in range(ticks):
+        ticked = {node.id for node in root.tick()}
+        board = {key: value for key, value in py_trees.blackboard.Blackboard.storage.items()}
+        changed = {key: value for key, value in board.items() if previous.get(key) != value}
+        tree_log.write(1.0 + tick * TICK_S, tick, 0.0002, ticked, changed)
+        previous = board
+    tree_log.close()
+    write_summary(log_dir / SUMMARY, {"mission": "counter", "outcome": "succeeded", "duration_s": ticks * TICK_S,
+                                      "steps": [], "plans": []})
+    return root
+
+
+def test_the_status_log_validates_against_the_schema_and_names_node_types(tmp_path):
+    root = write_log(tmp_path)
+    validator = schema_validator()
+    lines = [json.loads(line) for line in (tmp_path / TREE_LOG).read_text().splitlines()]
+    for line in lines:
+        validator.validate(line)
+    by_name = {node["name"]: node for node in lines[0]["nodes"]}
+    assert by_name["Root"]["type"] == "selector_without_memory" == node_type(root)
+    assert by_name["Work"]["type"] == "sequence_with_memory"
+    assert by_name["Root"]["parent"] is None and by_name["Count"]["parent"] == by_name["Work"]["id"]
+    assert lines[0]["blackboard"] == {"/test/count": 1} and lines[2]["blackboard"] == {"/test/count": 3}
+
+
+def test_history_keeps_changes_only_and_rebuilds_any_tick(tmp_path):
+    write_log(tmp_path)
+    history = read_history(tmp_path / TREE_LOG)
+    count = history.by_name("Count")[0].id
+    assert history.state_at(1)[count] == ("RUNNING", "2 of 3")
+    assert history.state_at(5)[count] == ("SUCCESS", "done")
+    # one change per tick for the counter (its message), not one per node per tick
+    assert len(history.changes) < 6 * len(history.nodes)
+    assert history.blackboard_at(2) == {"/test/count": 3}
+    assert history.index_at(1.0 + 2.5 * TICK_S) == 2
+
+
+def test_at_shows_the_tree_with_statuses_and_the_accumulated_blackboard(tmp_path):
+    write_log(tmp_path)
+    text = at_time(open_log_dir(tmp_path), 0.15)   # the second tick
+    lines = text.splitlines()
+    assert any(line.startswith("[o] Root [") for line in lines), text
+    count_line = next(line for line in lines if "Count" in line)
+    assert count_line.startswith(" " * 8 + "--> Count [") and count_line.endswith("-- 2 of 3"), count_line
+    assert "/test/count : 2" in text
+
+
+def test_inspect_prints_the_outcome_and_a_timeline(tmp_path, capsys):
+    write_log(tmp_path)
+    assert main(["inspect", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("counter: succeeded")
+    assert "Count" in out and "RUNNING -> SUCCESS" in out
+
+
+def _fails_with(argv: list[str], capsys, *expected: str) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for text in expected:
+        assert text in err, err
+    return err
+
+
+def test_missing_or_unreadable_log_dirs_are_one_line_errors(tmp_path, capsys):
+    _fails_with(["inspect", str(tmp_path / "nowhere")], capsys, "nowhere", "no such log directory")
+    _fails_with(["inspect", str(tmp_path)], capsys, "no summary.json")
+    (tmp_path / SUMMARY).write_text("{not json", encoding="utf-8")
+    _fails_with(["inspect", str(tmp_path)], capsys, "summary.json:1", "not JSON")
+
+
+@pytest.mark.parametrize("corrupt, where", [
+    (lambda lines: lines[:2] + ["{\"time_s\": 1.2, \"tick\""] + lines[3:], "tree.jsonl:3: not JSON"),
+    (lambda lines: lines[:1] + [lines[1].replace('"RUNNING"', '"BUSY"')] + lines[2:], "tree.jsonl:2: status"),
+    (lambda lines: [lines[0].replace('"blackboard"', '"board"')] + lines[1:], "tree.jsonl:1: blackboard: missing"),
+    (lambda lines: [], "the status log is empty"),
+])
+def test_a_corrupt_status_log_names_its_line(tmp_path, capsys, corrupt, where):
+    write_log(tmp_path)
+    path = tmp_path / TREE_LOG
+    path.write_text("\n".join(corrupt(path.read_text().splitlines())) + "\n", encoding="utf-8")
+    _fails_with(["inspect", str(tmp_path)], capsys, where)
+
+
+def test_bad_options_are_one_line_errors(tmp_path, capsys):
+    write_log(tmp_path)
+    _fails_with(["inspect", str(tmp_path), "--btlog", str(tmp_path / "run.log")], capsys, "--btlog", ".btlog")
+    _fails_with(["inspect", str(tmp_path), "--at", "-3"], capsys, "--at")
+    _fails_with(["inspect", str(tmp_path), "--world", str(tmp_path / "none.yaml")], capsys, "--world")
