@@ -71,7 +71,8 @@ def box_depth_m(detection: Detection, depth_m: np.ndarray, config: GoalConfig = 
     """The median valid depth over the central region of the box, or None where too few are valid."""
     x1, y1, x2, y2 = detection.box_xyxy_px
     (cu, cv), (w, h) = detection.centre_px, detection.size_px
-    half_w, half_h = max(w * config.depth_region_fraction / 2, 0.5), max(h * config.depth_region_fraction / 2, 0.5)
+    half_w = max(w * config.depth_region_fraction / 2, 0.5)
+    half_h = max(h * config.depth_region_fraction / 2, 0.5)
     height, width = depth_m.shape
     u0, u1 = int(np.floor(max(cu - half_w, x1, 0))), int(np.ceil(min(cu + half_w, x2, width)))
     v0, v1 = int(np.floor(max(cv - half_h, y1, 0))), int(np.ceil(min(cv + half_h, y2, height)))
@@ -102,12 +103,13 @@ def estimate_goal(detection: Detection, depth_m: np.ndarray | None, intrinsics: 
     surface_ned = _surface_from_feet(detection, intrinsics, pose, config.floor_down_m)
     if surface_ned is None:
         return None
-    return GoalEstimate(_behind_surface(surface_ned, pose, config.body_depth_m), goal_px, detection, None, "floor")
+    return GoalEstimate(_behind_surface(surface_ned, pose, config.body_depth_m), goal_px, detection, None,
+                        "floor")
 
 
 def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, intrinsics: CameraIntrinsics,
-                  pose: CameraPose, *, expected_ned: np.ndarray | None = None, track_ne: np.ndarray | None = None,
-                  config: GoalConfig = GoalConfig()) -> GoalEstimate | None:
+                  pose: CameraPose, *, expected_ned: np.ndarray | None = None,
+                  track_ne: np.ndarray | None = None, config: GoalConfig = GoalConfig()) -> GoalEstimate | None:
     """The goal for the person this step is after, or None where no detection qualifies.
 
     ``track_ne`` is the tracker's current (predicted) goal, None when there is no live track;
@@ -135,7 +137,8 @@ def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, i
                 scored.append((cost, estimate))
         if scored:
             best = min(scored, key=lambda pair: pair[0])[1]
-            return GoalEstimate(best.goal_ned, best.goal_px, best.detection, best.depth_m, best.method, selected_by)
+            return GoalEstimate(best.goal_ned, best.goal_px, best.detection, best.depth_m, best.method,
+                                selected_by)
     return None
 
 

@@ -186,7 +186,8 @@ class GoalTracker:
         kf.x = np.array([goal_ne[0], goal_ne[1], 0.0, 0.0])
         kf.H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
         kf.R = np.eye(2) * self.config.measurement_std_m ** 2
-        kf.P = np.diag([self.config.measurement_std_m ** 2] * 2 + [self.config.initial_speed_std_mps ** 2] * 2)
+        kf.P = np.diag([self.config.measurement_std_m ** 2] * 2
+                       + [self.config.initial_speed_std_mps ** 2] * 2)
         self._kf = kf
         self._t_s = self._last_update_t_s = t_s
         self._updates, self._consecutive_outliers = 1, 0

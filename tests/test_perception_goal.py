@@ -30,7 +30,8 @@ PEOPLE = (
            speed_mps=1.0),
 )
 # Where each role is expected: where they stand, and the middle of the walker's walk.
-SITES = {p.role: Site(p.role, p.position_ned) for p in PEOPLE} | {"walker": Site("walker", np.array([6.0, -0.5, 0.0]))}
+SITES = {p.role: Site(p.role, p.position_ned) for p in PEOPLE}
+SITES["walker"] = Site("walker", np.array([6.0, -0.5, 0.0]))
 WORLD = World("goal_test", Arena(-5.0, 15.0, -8.0, 8.0, 4.0), np.zeros(3), SITES,
               occluders=(Occluder("vegetation", np.array([6.0, 1.8]), np.array([0.8, 2.2, 0.9])),),
               people=PEOPLE)

@@ -53,7 +53,8 @@ _FALSE_POSITIVE_CONFIDENCE = (0.25, 0.55)
 class OracleDetector:
     """Ground-truth people as :class:`Detection` s, with jitter, misses and false positives."""
 
-    def __init__(self, noise: OracleNoise = OracleNoise(), seed: int = 0, class_id: int = PERSON_CLASS_ID) -> None:
+    def __init__(self, noise: OracleNoise = OracleNoise(), seed: int = 0,
+                 class_id: int = PERSON_CLASS_ID) -> None:
         self.noise = noise
         self.class_id = class_id
         self._rng = np.random.default_rng(seed)
@@ -63,7 +64,8 @@ class OracleDetector:
         """The people in the frame the next :meth:`detect` call is given."""
         self._ground_truth = tuple(people)
 
-    def detect(self, rgb: np.ndarray, ground_truth: Sequence[GroundTruthBox] | None = None) -> list[Detection]:
+    def detect(self, rgb: np.ndarray,
+               ground_truth: Sequence[GroundTruthBox] | None = None) -> list[Detection]:
         """Noisy detections of the people in ``ground_truth`` (or the last ones set), best first.
 
         ``rgb`` only gives the frame size: boxes are clipped to it and false positives fall in it.

@@ -89,12 +89,15 @@ class YoloOnnxDetector:
         try:
             graph = onnx.load(str(self.model_path), load_external_data=False).graph
         except Exception as error:  # onnx raises protobuf's DecodeError and others; all mean "unreadable"
-            raise InputError(f"not a readable ONNX model ({type(error).__name__})", file=self.model_path) from None
+            raise InputError(f"not a readable ONNX model ({type(error).__name__})",
+                             file=self.model_path) from None
         initializers = {tensor.name for tensor in graph.initializer}
         inputs = [value for value in graph.input if value.name not in initializers]
         if len(inputs) != 1:
-            raise InputError(f"model has {len(inputs)} inputs, expected one image input", file=self.model_path)
-        dims = [d.dim_value if d.HasField("dim_value") else None for d in inputs[0].type.tensor_type.shape.dim]
+            raise InputError(f"model has {len(inputs)} inputs, expected one image input",
+                             file=self.model_path)
+        dims = [d.dim_value if d.HasField("dim_value") else None
+                for d in inputs[0].type.tensor_type.shape.dim]
         if len(dims) != 4 or dims[1] not in (3, None):
             raise InputError(f"model input has shape {dims}, expected 1×3×S×S", file=self.model_path)
         fixed = {d for d in dims[2:] if d is not None}

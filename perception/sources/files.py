@@ -84,7 +84,8 @@ class ImageFolderSource:
         rgb = _read_rgb(path)
         size = (self._intrinsics.height, self._intrinsics.width)
         if rgb.shape[:2] != size:
-            raise InputError(f"image is {rgb.shape[1]}×{rgb.shape[0]}, the camera {size[1]}×{size[0]}", file=path)
+            raise InputError(f"image is {rgb.shape[1]}×{rgb.shape[0]}, the camera {size[1]}×{size[0]}",
+                             file=path)
         reading = CameraReading(rgb, self._read_depth(path.stem, size), self._index / self.fps)
         self._index += 1
         return reading
@@ -113,7 +114,8 @@ def _read_rgb(path: Path) -> np.ndarray:
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
-def _checked_intrinsics(intrinsics: CameraIntrinsics | None, width: int, height: int, path: Path) -> CameraIntrinsics:
+def _checked_intrinsics(intrinsics: CameraIntrinsics | None, width: int, height: int,
+                        path: Path) -> CameraIntrinsics:
     if intrinsics is None:
         return CameraIntrinsics.d455(width, height)
     if (intrinsics.width, intrinsics.height) != (width, height):
