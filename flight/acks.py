@@ -20,6 +20,9 @@ from flight.errors import CommandRejected, CommandTimeout
 #: ends the listening early once some arrived.
 REASON_WAIT_S = 0.3
 REASON_QUIET_S = 0.05
+#: How long a request waits after each ``MAV_RESULT_IN_PROGRESS`` for the next report: the
+#: autopilot has said it is working, and resending would start the command again.
+IN_PROGRESS_WAIT_S = 3.0
 
 
 def command_name(command: int) -> str:
@@ -54,15 +57,15 @@ class Pending:
             self._cond.notify_all()
 
     def wait(self, timeout_s: float):
-        """The final reply, or ``None`` after ``timeout_s`` without one; progress replies
-        (``MAV_RESULT_IN_PROGRESS``) restart the timeout."""
+        """The final reply, or ``None`` after ``timeout_s`` without one; each progress reply
+        (``MAV_RESULT_IN_PROGRESS``) allows :data:`IN_PROGRESS_WAIT_S` more."""
         with self._cond:
             deadline = time.monotonic() + timeout_s
             progress_seen = self._progress_count
             while self._reply is None:
                 if self._progress_count != progress_seen:
                     progress_seen = self._progress_count
-                    deadline = time.monotonic() + timeout_s
+                    deadline = time.monotonic() + max(timeout_s, IN_PROGRESS_WAIT_S)
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return None

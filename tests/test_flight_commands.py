@@ -207,3 +207,34 @@ def test_silent_vehicle_is_link_lost_within_timeout(peer):
         assert peer.wait_for(lambda: not link.link_lost, 2.0)
     finally:
         link.close()
+
+
+def test_in_progress_ack_extends_the_wait_without_resending(peer):
+    def slow(msg):
+        peer.ack(msg.command, mavlink.MAV_RESULT_IN_PROGRESS, msg)
+        threading.Timer(0.3, peer.ack, (msg.command, mavlink.MAV_RESULT_ACCEPTED, msg)).start()
+    peer.on("COMMAND_LONG", slow)
+    link = _connect(peer, ack_timeout_s=0.2, ack_retries=0)
+    try:
+        link.gripper(grab=True)   # 0.3 s to the final ack, more than one 0.2 s timeout
+        assert len([m for m in peer.received("COMMAND_LONG") if m.command == mavlink.MAV_CMD_DO_GRIPPER]) == 1
+    finally:
+        link.close()
+
+
+def test_long_statustext_chunks_are_joined(peer):
+    link = _connect(peer)
+    try:
+        head, tail = "PreArm: " + "x" * 42, "and the rest"
+        for seq, chunk in enumerate((head, tail)):
+            peer.send(peer.mav.statustext_encode(mavlink.MAV_SEVERITY_CRITICAL, chunk.encode(), 7, seq))
+        assert peer.wait_for(lambda: any(text == head + tail for _, _, text in link.statustexts), 2.0)
+    finally:
+        link.close()
+
+
+@pytest.mark.parametrize("url", ["udpin:14550", "tcp:localhost", "serial0", "/dev/ttyACM0,fast"])
+def test_malformed_url_is_bad_input(url):
+    from common.errors import InputError
+    with pytest.raises(InputError, match="connect"):
+        VehicleLink(url).connect(timeout_s=0.1)
