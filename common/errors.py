@@ -31,4 +31,4 @@ class InputError(Exception):
                 where += f":{self.line}"
             where += ": "
         what = f"{self.field}: " if self.field else ""
-        return f"{where}{what}{self.message}".replace("\n", " ")
+        return " ".join(f"{where}{what}{self.message}".splitlines())

@@ -36,7 +36,8 @@ class _Parser(argparse.ArgumentParser):
     """argparse prints usage and exits 2 on bad arguments; keep that to one line."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+        one_line = " ".join(message.splitlines())  # arguments may carry their own line breaks
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line}\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
