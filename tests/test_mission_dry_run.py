@@ -51,9 +51,9 @@ def test_log_directory_has_mission_tree_log_and_tlog(accident_log):
     assert all(NODE_FIELDS <= set(node) for node in first["nodes"])
     assert "/vehicle/position_ned" in first["blackboard"]
     assert [t["tick"] for t in ticks[:5]] == [0, 1, 2, 3, 4]
-    # ticks at 10 Hz on the vehicle's clock
-    period_s = (ticks[-1]["time_s"] - ticks[0]["time_s"]) / (len(ticks) - 1)
-    assert 0.09 < period_s < 0.13
+    # ticks at 10 Hz on the vehicle's clock (a loaded host may make the odd one late)
+    periods_s = [b["time_s"] - a["time_s"] for a, b in zip(ticks, ticks[1:])]
+    assert 0.095 < sorted(periods_s)[len(periods_s) // 2] < 0.11
     tlog = mavutil.mavlink_connection(str(accident_log / "telemetry.tlog"))
     types = set()
     while (msg := tlog.recv_match()) is not None and len(types) < 50:

@@ -16,17 +16,18 @@ SPEEDUP = 20.0
 CAMERA = CameraIntrinsics.d455(160, 120)
 
 
-def mission_file(tmp_path, *, min_battery_pct: float = 30, find_role: str = "doctor", find_timeout_s: float = 30):
+def mission_file(tmp_path, *, min_battery_pct: float = 30, site: str = "hospital", find_timeout_s: float = 30):
     path = tmp_path / "mission.yaml"
     world = (__import__("pathlib").Path("missions/worlds/accident_response.yaml")).resolve()
     path.write_text(textwrap.dedent(f"""\
         name: fault_test
         world: {world}
         safety: {{min_battery_pct: {min_battery_pct}, hold_s: 1}}
+        sites: {{storeroom: [3.0, 8.0]}}    # nobody is there
         steps:
           - takeoff
-          - goto: hospital
-          - find: {{role: {find_role}, near: hospital, timeout_s: {find_timeout_s}}}
+          - goto: {site}
+          - find: {{role: doctor, near: {site}, timeout_s: {find_timeout_s}}}
           - rtl
         """), encoding="utf-8")
     return load_mission(path)
@@ -61,8 +62,8 @@ def test_lost_link_mid_mission_ends_in_rtl_or_land(tmp_path):
 
 
 def test_battery_below_minimum_ends_in_rtl(tmp_path):
-    # the pack drains about 1 % per 8 s of hover: 97 % is crossed on the way to the hospital
-    summary, state = fly(mission_file(tmp_path, min_battery_pct=97), tmp_path / "log")
+    # the pack drains about 1 % per 12 s of hover: 98 % is crossed on the way to the hospital
+    summary, state = fly(mission_file(tmp_path, min_battery_pct=98), tmp_path / "log")
     assert summary["outcome"] == "aborted" and exit_code(summary) == 1
     assert "battery" in summary["reason"]
     assert state.mode == "RTL" and not state.armed and near_home(state)
@@ -71,7 +72,7 @@ def test_battery_below_minimum_ends_in_rtl(tmp_path):
 
 
 def test_person_never_found_fails_the_step_and_lands_safe(tmp_path):
-    summary, state = fly(mission_file(tmp_path, find_role="nurse", find_timeout_s=20), tmp_path / "log")
+    summary, state = fly(mission_file(tmp_path, site="storeroom", find_timeout_s=20), tmp_path / "log")
     assert summary["outcome"] == "aborted" and exit_code(summary) == 1
     find = next(s for s in summary["steps"] if s["kind"] == "find")
     assert find["result"] == "failed" and "timed out" in find["message"]
