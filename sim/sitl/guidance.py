@@ -13,7 +13,7 @@ from typing import Protocol
 from sim.sitl.dynamics import Setpoint
 from sim.sitl.params import ParamStore
 
-TAKEOFF_SPOOL_S = 3.0      # reference: NAV_TAKEOFF at 43.55 s, climbing from about 46.6 s
+TAKEOFF_SPOOL_S = 3.3      # reference: NAV_TAKEOFF at 43.55 s, climbing (> 0.1 m/s) 3.5 s later
 ARRIVED_M = 0.2
 BRAKE_ACCEL_MPS2 = 5.0     # BRAKE uses a harder deceleration than WPNAV_ACCEL
 
