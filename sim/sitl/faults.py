@@ -1,7 +1,9 @@
 """Fault-injection hooks of the built-in SITL.
 
-A :class:`SitlFaults` instance lives at ``SitlAutopilot.faults``; change its attributes at any
-time from any thread (the autopilot reads them on every loop). Times are simulated seconds.
+A :class:`SitlFaults` instance lives at ``SitlAutopilot.faults`` (or is passed in as
+``SitlAutopilot(faults=...)``); change its attributes at any time from any thread (the autopilot
+reads them on every loop), or subclass it and change them in :meth:`SitlFaults.update`, which
+the vehicle calls on every physics step. Times are simulated seconds.
 
 - ``drop_outgoing`` / ``drop_incoming``: probability of losing each MAVLink packet in that
   direction (the sequence number still advances, so a client sees the gap as loss).
