@@ -42,8 +42,7 @@ def open_connection(url: str, *, source_system: int, source_component: int,
             # retries=0: one TCP connect per call; the loop here owns the retry pacing.
             conn = mavutil.mavlink_connection(
                 device, baud=baud, source_system=source_system,
-                source_component=source_component, input=True, retries=0,
-                autoreconnect=device.startswith("tcp:"))
+                source_component=source_component, input=True, retries=0)
             break
         except (OSError, socket.error) as error:
             if not device.startswith("tcp:") or time.monotonic() > deadline:
@@ -51,7 +50,33 @@ def open_connection(url: str, *, source_system: int, source_component: int,
             time.sleep(_TCP_RETRY_PERIOD_S)  # the autopilot may still be starting
     if conn.WIRE_PROTOCOL_VERSION != "2.0":
         raise LinkError(f"{url}: pymavlink did not select MAVLink 2")
+    if isinstance(conn, mavutil.mavtcp):
+        _reconnect_quietly(conn)
     return conn
+
+
+def _reconnect_quietly(conn: mavutil.mavtcp) -> None:
+    """Make a TCP link redial a restarted autopilot, without pymavlink's prints.
+
+    pymavlink's own ``autoreconnect`` prints to stdout on every try and leaves ``select`` on the
+    closed socket's descriptor. Here a lost connection is redialled once per call (the reader
+    thread paces the calls), a refused dial raises to the reader, and ``fd`` follows the socket.
+    """
+    def reconnect() -> None:
+        if conn.port is not None:
+            conn.port.close()
+            conn.port = None
+        conn.do_connect()
+        conn.fd = conn.port.fileno()
+
+    def close() -> None:
+        if conn.port is not None:
+            conn.port.close()
+
+    conn.reconnect = reconnect
+    conn.handle_eof = reconnect
+    conn.handle_disconnect = reconnect
+    conn.close = close
 
 
 def _parse_url(url: str) -> tuple[str, int]:

@@ -335,13 +335,18 @@ class VehicleLink:
             self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
 
     def _read_loop(self) -> None:
+        failing = False
         while not self._stop.is_set():
             try:
                 msg = self._conn.recv_msg()
+                failing = False
             except Exception as error:  # noqa: BLE001 - a dead reader would freeze every wait
-                # Closed sockets and refused TCP reconnects land here; keep trying until close().
-                if not self._stop.is_set():
+                # Closed sockets and refused TCP reconnects land here; keep trying until close(),
+                # saying so once per outage rather than five times a second.
+                if not failing and not self._stop.is_set():
                     log.warning("%s: receive failed: %s", self.url, error)
+                failing = True
+                self._watch_heartbeat()
                 self._stop.wait(0.2)
                 continue
             if msg is None:

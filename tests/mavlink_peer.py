@@ -27,7 +27,7 @@ class MavlinkPeer:
     """One end of a loopback link; ``url`` is what VehicleLink should dial."""
 
     def __init__(self, transport: str = "udp", *, system: int = 1, component: int = 1,
-                 speedup: float = 1.0) -> None:
+                 speedup: float = 1.0, port: int = 0) -> None:
         self.transport = transport
         self.speedup = speedup
         self._t0 = time.monotonic()
@@ -47,14 +47,17 @@ class MavlinkPeer:
         self.mav = mavlink.MAVLink(self, srcSystem=system, srcComponent=component)
         if transport == "udp":
             self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            self._sock.bind(("127.0.0.1", 0))
+            self._sock.bind(("127.0.0.1", port))
             self._sock.settimeout(0.05)
             self.url = f"udpout:127.0.0.1:{self._sock.getsockname()[1]}"
+            self.port = int(self.url.rsplit(":", 1)[1])
         else:
             self._server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-            self._server.bind(("127.0.0.1", 0))
+            self._server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # a restart reuses the port
+            self._server.bind(("127.0.0.1", port))
             self._server.listen(1)
             self.url = f"tcp:127.0.0.1:{self._server.getsockname()[1]}"
+        self.port = int(self.url.rsplit(":", 1)[1])
         self._parser = mavlink.MAVLink(None)
         self._parser.robust_parsing = True
         self._threads = [threading.Thread(target=fn, daemon=True)

@@ -238,3 +238,22 @@ def test_malformed_url_is_bad_input(url):
     from common.errors import InputError
     with pytest.raises(InputError, match="connect"):
         VehicleLink(url).connect(timeout_s=0.1)
+
+
+def test_tcp_link_redials_a_restarted_autopilot():
+    first = MavlinkPeer("tcp")
+    first.start_heartbeat()
+    link = VehicleLink(first.url, link_timeout_s=0.5)
+    second = None
+    try:
+        link.connect(timeout_s=5.0, request_streams=False)
+        first.close()                                     # the autopilot goes away ...
+        assert first.wait_for(lambda: link.link_lost, 2.0)
+        second = MavlinkPeer("tcp", port=first.port)      # ... and comes back on the same port
+        second.start_heartbeat()
+        assert second.wait_for(lambda: not link.link_lost, 3.0)
+        assert second.wait_for(lambda: second.received("HEARTBEAT"), 2.0)   # and hears us again
+    finally:
+        link.close()
+        if second is not None:
+            second.close()
