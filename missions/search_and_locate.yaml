@@ -4,7 +4,7 @@ name: search_and_locate
 world: worlds/search_and_locate.yaml
 vehicle:
   altitude_m: 1.5
-  speed_mps: 0.3
+  speed_mps: 0.4        # there in time to see the victim behind the hedge, before they walk off
 safety:
   standoff_m: 1.0
   min_battery_pct: 30

@@ -132,7 +132,8 @@ class YawScan(MissionBehaviour):
 
 
 class ExpandingSquare(MissionBehaviour):
-    """Fly an expanding square around a site (legs 1, 1, 2, 2, 3, 3, ... × spacing), inside the fence."""
+    """Fly an expanding square around a site (legs 1, 1, 2, 2, 3, 3, ... × spacing), inside the
+    fence, one leg at a time with the camera facing along the leg."""
 
     def __init__(self, ctx: MissionContext, site: str, site_ne: tuple[float, float], *, spacing_m: float = 1.5,
                  legs: int = 8, fence: Geofence | None = None) -> None:
@@ -141,6 +142,8 @@ class ExpandingSquare(MissionBehaviour):
         self.spacing_m = spacing_m
         self.legs = legs
         self.fence = fence
+        self.corners_ned = np.zeros((0, 3))
+        self.leg = 0
 
     def initialise(self) -> None:
         down_m = -self.ctx.mission.vehicle.altitude_m
@@ -149,15 +152,27 @@ class ExpandingSquare(MissionBehaviour):
             margin_m = 0.5
             points_ne[:, 0] = np.clip(points_ne[:, 0], self.fence.north_min_m + margin_m, self.fence.north_max_m - margin_m)
             points_ne[:, 1] = np.clip(points_ne[:, 1], self.fence.east_min_m + margin_m, self.fence.east_max_m - margin_m)
-        path_ned = np.vstack([self.position_ned(), np.column_stack([points_ne, np.full(len(points_ne), down_m)])])
-        self.ctx.streamer.fly_path(path_ned, self.ctx.mission.vehicle.speed_mps)
+        self.corners_ned = np.column_stack([points_ne, np.full(len(points_ne), down_m)])
+        self.leg = 0
+        self._fly_leg()
+
+    def _fly_leg(self) -> None:
+        start_ned = self.position_ned() if self.leg == 0 else self.corners_ned[self.leg - 1]
+        end_ned = self.corners_ned[self.leg]
+        yaw_rad = (yaw_towards_rad(start_ned, end_ned) if np.linalg.norm(end_ned[:2] - start_ned[:2]) > 0.1
+                   else float(self.read(bb.YAW_RAD, 0.0)))
+        self.ctx.streamer.fly_path(np.array([self.position_ned(), end_ned]), self.ctx.mission.vehicle.speed_mps,
+                                   yaw_rad=yaw_rad)
 
     def update(self) -> Status:
         done, remaining_m = self.ctx.streamer.progress
         if done:
-            self.feedback_message = "pattern flown"
-            return Status.SUCCESS
-        self.feedback_message = f"searching, {remaining_m:.1f} m of pattern left"
+            self.leg += 1
+            if self.leg >= len(self.corners_ned):
+                self.feedback_message = "pattern flown"
+                return Status.SUCCESS
+            self._fly_leg()
+        self.feedback_message = f"searching, leg {self.leg + 1} of {len(self.corners_ned)}"
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
