@@ -1,0 +1,108 @@
+"""Campaigns: seeded dry runs in parallel processes (each with its own built-in SITL on its own
+loopback port), failure causes, safety invariants and the CSV / Markdown / PNG results."""
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from mission.campaign import (COMMUNICATION_DROPOUT, CONTROLLER_TRACKING, LOW_BATTERY, PERCEPTION_LOSS,
+                              CampaignConfig, RunResult, aggregate, classify, run_campaign, run_one,
+                              write_results)
+from mission.cli import main
+from mission.invariants import read_tlog
+
+REPO = Path(__file__).resolve().parents[1]
+SPEEDUP = 40.0
+HOP = f"""\
+name: hop
+world: {REPO}/missions/worlds/search_and_locate.yaml
+vehicle: {{altitude_m: 1.5, speed_mps: 0.9}}
+safety: {{standoff_m: 1.0, min_battery_pct: 30}}
+steps:
+  - takeoff
+  - goto: {{site: search_area, via: [[5.0, -0.5]]}}
+  - rtl
+"""
+
+
+@pytest.fixture
+def hop(tmp_path) -> Path:
+    path = tmp_path / "hop.yaml"
+    path.write_text(HOP, encoding="utf-8")
+    return path
+
+
+def test_two_runs_in_parallel_processes_write_every_result(hop, tmp_path):
+    out = tmp_path / "out"
+    config = CampaignConfig(hop, runs=2, faults="none", jobs=2, out_dir=out, speedup=SPEEDUP)
+    results = run_campaign(config, progress=False)
+    assert [r.seed for r in results] == [0, 1]
+    assert all(r.outcome == "succeeded" and r.violations == [] for r in results), results
+    totals = write_results(config, results, wall_s=1.0)
+    assert totals["success_rate"] == 1.0 and totals["runs_with_violations"] == 0
+    rows = list(csv.DictReader(open(out / "results.csv", encoding="utf-8")))
+    assert [row["outcome"] for row in rows] == ["succeeded", "succeeded"]
+    assert "| success rate | 100.0% (2/2) |" in (out / "campaign.md").read_text(encoding="utf-8")
+    assert (out / "campaign.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for row in rows:   # clean runs keep their summary, not their bulky logs
+        assert (Path(row["log_dir"]) / "summary.json").is_file()
+        assert not (Path(row["log_dir"]) / "telemetry.tlog").exists()
+
+
+def test_low_battery_run_returns_home_without_breaking_an_invariant(hop, tmp_path):
+    hop.write_text(HOP + "faults:\n  battery: {capacity_mah: 250}\n", encoding="utf-8")
+    config = CampaignConfig(hop, runs=1, faults="mission", out_dir=tmp_path, speedup=SPEEDUP)
+    result = run_one(config, seed=3)
+    assert (result.outcome, result.cause) == ("aborted", LOW_BATTERY)
+    assert result.violations == []
+    modes = [mode for _, mode, airborne in read_tlog(Path(result.log_dir) / "telemetry.tlog").modes if airborne]
+    assert "RTL" in modes and modes.index("RTL") > modes.index("GUIDED")
+
+
+@pytest.mark.parametrize("summary, cause", [
+    ({"outcome": "succeeded"}, None),
+    ({"outcome": "link lost", "reason": "vehicle link lost"}, COMMUNICATION_DROPOUT),
+    ({"outcome": "aborted", "reason": "battery 29% is below the minimum 30%"}, LOW_BATTERY),
+    ({"outcome": "aborted", "reason": "timed out after 60 s",
+      "steps": [{"kind": "find", "result": "failed", "message": "timed out after 60 s"}]}, PERCEPTION_LOSS),
+    ({"outcome": "aborted", "reason": "no goal for victim",
+      "steps": [{"kind": "approach", "result": "failed", "message": "no goal for victim"}]}, PERCEPTION_LOSS),
+    ({"outcome": "aborted", "reason": "timed out after 120 s",
+      "steps": [{"kind": "approach", "result": "failed", "message": "timed out after 120 s"}]}, CONTROLLER_TRACKING),
+    ({"outcome": "aborted", "reason": "takeoff failed: CommandTimeout: no COMMAND_ACK",
+      "steps": [{"kind": "takeoff", "result": "failed", "message": "no ack"}]}, COMMUNICATION_DROPOUT),
+])
+def test_failures_are_put_down_to_a_cause(summary, cause):
+    assert classify(summary) == cause
+
+
+def test_aggregate_counts_causes_and_violations():
+    results = [RunResult(0, "succeeded", None, None, 100.0, 5.0),
+               RunResult(1, "aborted", PERCEPTION_LOSS, "x", 80.0, 4.0),
+               RunResult(2, "succeeded", None, None, 120.0, 5.0,
+                         [{"invariant": "standoff", "time_s": None, "detail": "0.8 m"}])]
+    totals = aggregate(results)
+    assert totals["success_rate"] == pytest.approx(2 / 3)
+    assert totals["failures_by_cause"] == {PERCEPTION_LOSS: 1}
+    assert totals["violations_by_invariant"] == {"standoff": 1} and totals["runs_with_violations"] == 1
+    assert totals["mission_time_s"]["median"] == 110.0
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--runs", "0"], "--runs"),
+    (["--jobs", "100"], "--jobs"),
+    (["--speedup", "nan"], "--speedup"),
+    (["--faults", "no-such-profile.yaml"], "--faults"),
+    (["--runs", "many"], "invalid int value"),
+    (["--keep-logs", "some"], "invalid choice"),
+])
+def test_bad_arguments_exit_2_with_one_line(hop, capsys, argv, says):
+    try:
+        code = main(["campaign", str(hop), *argv])
+    except SystemExit as stop:
+        code = stop.code
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert says in err and len(err.splitlines()) == 1 and "Traceback" not in err
