@@ -87,24 +87,24 @@ def test_stopping_the_companion_heartbeat_triggers_the_gcs_failsafe(sitl):
     link = _connected(sitl)
     try:
         # ArduCopter only counts heartbeats from MAV_GCS_SYSID; the companion is system 1.
-        # The link beats once per wall second = 20 simulated seconds here, so the timeout is
-        # raised to keep that a live GCS.
         assert link.set_param("MAV_GCS_SYSID", link.source_system) == link.source_system
-        link.set_param("FS_GCS_TIMEOUT", 30)
         link.set_param("FS_GCS_ENABLE", 1)
+        timeout_s = link.get_param("FS_GCS_TIMEOUT")
         # Until "its" GCS has been heard, ArduCopter does not run the check at all.
-        wait_sim(sitl, lambda s: s.gcs_heartbeat_age_s < 25.0, 40.0, "the companion seen as the GCS")
+        wait_sim(sitl, lambda s: s.gcs_heartbeat_age_s < 1.5, 20.0, "the companion seen as the GCS")
         link.set_mode("GUIDED")
         link.arm()
         link.takeoff(1.5)
         wait_sim(sitl, lambda s: abs(s.altitude_m - 1.5) < 0.05, 20.0, "takeoff altitude")
+        # The link beats at 1 Hz of vehicle time, so the failsafe stays quiet while it runs.
         assert sitl.state.mode == "GUIDED" and not sitl.state.gcs_failsafe
     finally:
         link.close()
     closed_s = sitl.sim_time_s
-    state = wait_sim(sitl, lambda s: s.gcs_failsafe, 32.0, "GCS failsafe")
-    assert state.mode == "RTL" and state.sim_time_s - closed_s <= 31.0
-    assert any(text == "GCS Failsafe" for _, _, text in sitl.statustexts)
+    state = wait_sim(sitl, lambda s: s.gcs_failsafe, timeout_s + 2.0, "GCS failsafe")
+    assert state.mode == "RTL"
+    failsafe_s = next(t_s for t_s, _, text in sitl.statustexts if text == "GCS Failsafe")
+    assert failsafe_s - closed_s <= timeout_s + 0.1   # one physics step of slack
 
 
 def test_a_silent_vehicle_raises_link_loss_within_2_5_s(sitl):
