@@ -115,7 +115,8 @@ def _fails_with(argv: list[str], capsys, *expected: str) -> str:
 
 def test_missing_or_unreadable_log_dirs_are_one_line_errors(tmp_path, capsys):
     _fails_with(["inspect", str(tmp_path / "nowhere")], capsys, "nowhere", "no such log directory")
-    _fails_with(["inspect", str(tmp_path)], capsys, "no summary.json")
+    _fails_with(["inspect", str(tmp_path)], capsys, "not a flight log: no tree.jsonl")
+    write_log(tmp_path)
     (tmp_path / SUMMARY).write_text("{not json", encoding="utf-8")
     _fails_with(["inspect", str(tmp_path)], capsys, "summary.json:1", "not JSON")
 
@@ -138,3 +139,51 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
     _fails_with(["inspect", str(tmp_path), "--btlog", str(tmp_path / "run.log")], capsys, "--btlog", ".btlog")
     _fails_with(["inspect", str(tmp_path), "--at", "-3"], capsys, "--at")
     _fails_with(["inspect", str(tmp_path), "--world", str(tmp_path / "none.yaml")], capsys, "--world")
+
+
+def test_a_flight_cut_short_still_reads(tmp_path, capsys):
+    """Killed mid-flight: no summary, and the last line only half written."""
+    write_log(tmp_path)
+    (tmp_path / SUMMARY).unlink()
+    path = tmp_path / TREE_LOG
+    text = path.read_text()
+    path.write_text(text[:-40], encoding="utf-8")
+    assert main(["inspect", str(tmp_path), "--at", "10"]) == 0
+    out = capsys.readouterr().out
+    assert " at +0.4 s (tick 4," in out.splitlines()[0], out   # tick 5 was cut short
+    assert main(["inspect", str(tmp_path)]) == 0
+    assert ": cut short (no summary.json)" in capsys.readouterr().out.splitlines()[0]
+
+
+def synthetic_coast_log(log_dir) -> None:
+    """Status-log lines of a step whose target hides: tracked 1 s, coasts 3 s, gives up."""
+    nodes = [("Victim tracked?", "TargetTracked", "behaviour", 2), ("Coast to last known victim goal",
+             "CoastToLastKnownGoal", "behaviour", 2), ("Victim in sight", "Selector", "selector_without_memory", 3),
+             ("3 find victim", "StepResult", "decorator", None)]
+    lines = []
+    for tick in range(41):
+        tracked = tick < 10
+        coast = ("INVALID", "") if tracked else ("RUNNING", f"coasting, unseen for {(tick - 9) * 0.1:.1f} s")
+        if tick == 40:
+            coast = ("FAILURE", "unseen for 8.1 s: stop coasting")
+        statuses = [("SUCCESS" if tracked else "FAILURE", "tracking" if tracked else "coasting"), coast,
+                    ("SUCCESS" if tracked else coast[0], ""), ("RUNNING" if tick < 40 else "FAILURE", coast[1])]
+        lines.append({"time_s": 10.0 + tick * TICK_S, "tick": tick, "duration_ms": 0.1, "blackboard": {},
+                      "nodes": [{"id": i, "name": name, "class": cls, "type": kind, "parent": parent,
+                                 "status": status, "message": message, "ticked": True}
+                                for i, ((name, cls, kind, parent), (status, message)) in enumerate(zip(nodes, statuses))]})
+    log_dir.mkdir(exist_ok=True)
+    (log_dir / TREE_LOG).write_text("".join(json.dumps(line) + "\n" for line in lines), encoding="utf-8")
+    write_summary(log_dir / SUMMARY, {"mission": "coast", "outcome": "aborted", "plans": [], "steps": [
+        {"name": "3 find victim", "start_s": 10.0, "time_s": 14.0, "result": "failed", "message": "gave up"}]})
+
+
+def test_coasting_is_reported_with_its_duration_and_why_it_stopped(tmp_path, capsys):
+    synthetic_coast_log(tmp_path)
+    validator = schema_validator()
+    for line in (tmp_path / TREE_LOG).read_text().splitlines():
+        validator.validate(json.loads(line))
+    assert main(["inspect", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert ("+1.0 s coast      Coast to last known victim goal for 3.0 s: unseen for 8.1 s: stop coasting"
+            "  [3 find victim]") in out, out

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import bisect
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,8 @@ from typing import Any
 from common.errors import InputError
 
 STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
+log = logging.getLogger(__name__)
+
 _LINE_KEYS = ("time_s", "tick", "duration_ms", "nodes", "blackboard")
 _NODE_KEYS = ("id", "name", "class", "parent", "status", "message", "ticked")
 
@@ -103,7 +106,10 @@ class TreeHistory:
 
 
 def read_history(path: Path) -> TreeHistory:
-    """Read ``tree.jsonl``; a line that is not a tick snapshot raises InputError naming it."""
+    """Read ``tree.jsonl``; a line that is not a tick snapshot raises InputError naming it.
+
+    A last line without its newline is a write the end of the flight cut short: it is left out.
+    """
     history: TreeHistory | None = None
     previous: dict[int, tuple[str, str]] = {}
     previous_ticked: frozenset[int] | None = None
@@ -115,6 +121,9 @@ def read_history(path: Path) -> TreeHistory:
         for line_number, text in enumerate(file, start=1):
             if not text.strip():
                 continue
+            if not text.endswith("\n") and not _is_json(text):
+                log.warning("%s:%d: the last line was cut short; left out", path, line_number)
+                break
             line = _parse_line(text, path, line_number)
             if history is None:
                 history = TreeHistory(_node_infos(line["nodes"], path, line_number))
@@ -147,6 +156,14 @@ def read_history(path: Path) -> TreeHistory:
     if history is None:
         raise InputError("the status log is empty", file=path)
     return history
+
+
+def _is_json(text: str) -> bool:
+    try:
+        json.loads(text)
+    except json.JSONDecodeError:
+        return False
+    return True
 
 
 def _parse_line(text: str, path: Path, line_number: int) -> dict:

@@ -1,8 +1,9 @@
 """Opening a flight's log directory: the summary, the status log, and where the tlog and world are.
 
-A directory without ``summary.json`` or ``tree.jsonl``, or with either unreadable, is bad input
-(:class:`InputError`, one line naming the file). The tlog and the world are optional: without
-them the map has no track, or no obstacles.
+A directory without ``tree.jsonl``, or with it or ``summary.json`` unreadable, is bad input
+(:class:`InputError`, one line naming the file). A flight cut short (the process killed) leaves
+no ``summary.json``: its log still reads, with the steps taken from the status log. The tlog
+and the world are optional: without them the map has no track, or no obstacles.
 """
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ from common.errors import InputError
 from mission.inspect.history import TreeHistory, read_history
 from mission.inspect.telemetry import Track, read_track
 from mission.statuslog import MISSION_FILE, SUMMARY, TLOG, TREE_LOG, WORLD_FILE
+
+
+CUT_SHORT = "cut short (no summary.json)"
 
 
 @dataclass
@@ -70,22 +74,30 @@ def open_log_dir(path: Path | str, *, world: Path | None = None) -> FlightLog:
     path = Path(path)
     if not path.is_dir():
         raise InputError("no such log directory", file=path)
-    summary_path = path / SUMMARY
-    if not summary_path.is_file():
-        raise InputError(f"not a flight log: no {SUMMARY}", file=path)
-    try:
-        summary = json.loads(summary_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as error:
-        raise InputError(f"not JSON ({error.msg})", file=summary_path, line=error.lineno) from None
-    except (OSError, UnicodeDecodeError) as error:
-        raise InputError(f"cannot read: {error}", file=summary_path) from None
-    if not isinstance(summary, dict) or "outcome" not in summary:
-        raise InputError("missing", file=summary_path, field="outcome")
     if not (path / TREE_LOG).is_file():
         raise InputError(f"not a flight log: no {TREE_LOG}", file=path)
-    history = read_history(path / TREE_LOG)
     mission_path = path / MISSION_FILE
     mission_text = mission_path.read_text(encoding="utf-8", errors="replace") if mission_path.is_file() else ""
+    summary = _read_summary(path / SUMMARY, mission_text)
+    history = read_history(path / TREE_LOG)
     if world is not None and not Path(world).is_file():
         raise InputError("no such world file", file=world, field="--world")
     return FlightLog(path, summary, history, mission_text, Path(world) if world is not None else None)
+
+
+def _read_summary(path: Path, mission_text: str) -> dict:
+    if not path.is_file():
+        try:
+            name = (yaml.safe_load(mission_text) or {}).get("name", path.parent.name)
+        except (yaml.YAMLError, AttributeError):
+            name = path.parent.name
+        return {"mission": name, "outcome": CUT_SHORT, "steps": [], "plans": []}
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as error:
+        raise InputError(f"not JSON ({error.msg})", file=path, line=error.lineno) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise InputError(f"cannot read: {error}", file=path) from None
+    if not isinstance(summary, dict) or "outcome" not in summary:
+        raise InputError("missing", file=path, field="outcome")
+    return summary

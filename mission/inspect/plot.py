@@ -93,8 +93,8 @@ def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, lw=0.3, alpha=0.5)
     summary = log.summary
-    ax.set_title(f"{log.name}: {summary['outcome']} after {summary.get('duration_s', float('nan')):.0f} s",
-                 fontsize=11)
+    duration_s = summary.get("duration_s", log.history.times_s[-1] - log.history.times_s[0])
+    ax.set_title(f"{log.name}: {summary['outcome']} after {duration_s:.0f} s", fontsize=11)
     handles, labels = ax.get_legend_handles_labels()
     key_ax.legend(handles, labels, loc="lower left", fontsize=7.5, frameon=False)
     return fig, ax
