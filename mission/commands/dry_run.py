@@ -23,6 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the camera noise and the detector")
     parser.add_argument("--log-dir", type=Path, help="the flight's log directory (default runs/NAME-TIME)")
     parser.add_argument("--camera-size", default="320x240", help="simulated camera WIDTHxHEIGHT (default 320x240)")
+    parser.add_argument("--faults", default="mission",
+                        help="faults to inject: mission (its faults: section, if any; default), none, default, "
+                             "harsh or a YAML file (docs/FAULTS.md)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
 
 
@@ -41,15 +44,18 @@ def run(args: argparse.Namespace) -> int:
     from mission.loader import load_mission
     from mission.outcome import exit_code, print_summary
     from perception.camera import CameraIntrinsics
+    from sim.faults_config import load_fault_profile
 
     if not 0.1 <= args.speedup <= 100:
         raise InputError(f"must be from 0.1 to 100, not {args.speedup:g}", field="--speedup")
     width, height = camera_size(args.camera_size)
     mission = load_mission(args.mission)
+    faults = load_fault_profile(args.faults, args.seed, mission.faults, str(mission.path))
     log_dir = args.log_dir or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     progress = None if args.quiet else (lambda line: print(f"\r{line}", end="", file=sys.stderr, flush=True))
     summary = dry_run(mission, log_dir, connect=args.connect, speedup=args.speedup, seed=args.seed,
-                      intrinsics=CameraIntrinsics.d455(width, height), progress=progress)
+                      intrinsics=CameraIntrinsics.d455(width, height), progress=progress,
+                      faults=None if faults.empty else faults)
     if progress is not None:
         print(file=sys.stderr)
     print_summary(summary, log_dir)
