@@ -78,10 +78,7 @@ class CommandHandler:
     def _change_speed(self, p: list[float]) -> int:
         # Acked like ArduCopter, but GUIDED position targets keep flying at WPNAV_SPEED
         # (reference session: 1.95 m/s after a 0.3 m/s change-speed).
-        if p[1] <= 0:
-            return FAILED
-        self._vehicle.requested_speed_mps = p[1]
-        return ACCEPTED
+        return ACCEPTED if p[1] > 0 else FAILED
 
     def _gripper(self, p: list[float]) -> int:
         grab = int(p[1]) == mavlink.GRIPPER_ACTION_GRAB

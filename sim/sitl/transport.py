@@ -70,14 +70,10 @@ class TcpServer(Transport):
         self.connect_url = f"tcp:{_client_host(host)}:{self.port}"
         self._client: socket.socket | None = None
         self._pending = bytearray()
-        self.connections = 0
 
     @property
     def connected(self) -> bool:
         return self._client is not None
-
-    def fileno(self) -> int:
-        return (self._client or self._listen).fileno()
 
     def wait(self, timeout_s: float) -> None:
         watch = [self._listen] + ([self._client] if self._client else [])
@@ -95,7 +91,6 @@ class TcpServer(Transport):
         client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._drop_client()
         self._client = client
-        self.connections += 1
 
     def _drop_client(self) -> None:
         if self._client is not None:

@@ -46,7 +46,6 @@ class Vehicle:
         self.land_complete = True
         self.gcs_failsafe = False
         self.battery_failsafe = ""     # "" | "low" | "critical"
-        self.requested_speed_mps: float | None = None   # DO_CHANGE_SPEED, stored only
         self.gripper = Gripper(params, notify)
         self.battery = Battery(params["BATT_CAPACITY"], params["SIM_BATT_VOLTAGE"],
                                config.internal_resistance_ohm)
