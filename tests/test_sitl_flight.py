@@ -110,3 +110,32 @@ def test_force_disarm_in_flight_drops_the_vehicle(flying):
     assert client.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196) == mavlink.MAV_RESULT_ACCEPTED
     fallen = wait_sim(sitl, lambda s: s.altitude_m == 0.0, 3.0, "on the floor")
     assert not fallen.armed
+
+
+def test_global_int_and_body_frame_targets_and_command_int(flying):
+    sitl, client = flying
+    mav = client.conn.mav
+    home = client.wait_message("HOME_POSITION")
+    # 2 m north of home at 2 m relative altitude, as SET_POSITION_TARGET_GLOBAL_INT.
+    lat_e7 = home.latitude + int(round(2.0 / 6378137.0 * 180.0 / np.pi * 1e7))
+    client.send(mav.set_position_target_global_int_encode(
+        0, 1, 1, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 0b110111111000, lat_e7, home.longitude, 2.0,
+        0, 0, 0, 0, 0, 0, 0, 0))
+    wait_sim(sitl, lambda s: np.linalg.norm(s.position_ned - [2.0, 0.0, -2.0]) < 0.05
+             and s.ground_speed_mps < 0.02, 20.0, "global target")
+    # 1 m forward in the body frame, facing north: 1 m further north.
+    client.send(mav.set_position_target_local_ned_encode(
+        0, 1, 1, mavlink.MAV_FRAME_BODY_OFFSET_NED, 0b110111111000, 1.0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    wait_sim(sitl, lambda s: abs(s.position_ned[0] - 3.0) < 0.05 and s.ground_speed_mps < 0.02, 20.0,
+             "body-frame target")
+    # COMMAND_INT carries the same commands; SET_MODE is acked with its message id.
+    since = client.count()
+    client.send(mav.command_int_encode(1, 1, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_CONDITION_YAW,
+                                       0, 0, 90, 0, 0, 0, 0, 0, 0))
+    ack = client.wait_message("COMMAND_ACK", since=since, where=lambda m: m.command == mavlink.MAV_CMD_CONDITION_YAW)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    wait_sim(sitl, lambda s: abs(s.yaw_rad - np.pi / 2) < 0.02, 5.0, "facing east")
+    since = client.count()
+    client.send(mav.set_mode_encode(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mavlink.COPTER_MODE_BRAKE))
+    ack = client.wait_message("COMMAND_ACK", since=since, where=lambda m: m.command == mavlink.MAVLINK_MSG_ID_SET_MODE)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED and sitl.state.mode == "BRAKE"
