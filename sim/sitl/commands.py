@@ -16,6 +16,7 @@ from sim.sitl.geo import latlon_to_ned
 
 if TYPE_CHECKING:
     from sim.sitl.autopilot import SitlAutopilot
+    from sim.sitl.vehicle import Vehicle
 
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 FAILED = mavlink.MAV_RESULT_FAILED
@@ -53,7 +54,7 @@ class CommandHandler:
         return handler(params)
 
     @property
-    def _vehicle(self):
+    def _vehicle(self) -> "Vehicle":
         return self._ap.vehicle
 
     def _arm_disarm(self, p: list[float]) -> int:
