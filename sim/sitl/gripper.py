@@ -1,7 +1,7 @@
 """ArduPilot's servo gripper (GRIP_TYPE 1) on the servo output with SERVO8_FUNCTION 28.
 
 Like AP_Gripper it is only created at boot: ``GRIP_ENABLE`` changed later is stored but does
-nothing until a reboot (reference README). Grab and release drive the servo to GRIP_GRAB /
+nothing until a reboot, as on ArduCopter. Grab and release drive the servo to GRIP_GRAB /
 GRIP_RELEASE at once and report "Gripper load grabbing" ... "grabbed" half a second later.
 """
 from __future__ import annotations
