@@ -9,6 +9,7 @@ temporary directory that is removed afterwards.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
 import tempfile
@@ -67,7 +68,6 @@ def main() -> None:
 
 
 def _tick_durations_ms(path: Path) -> list[float]:
-    import json
     with open(path, encoding="utf-8") as file:
         return [json.loads(line)["duration_ms"] for line in file if line.strip()]
 

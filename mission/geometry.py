@@ -50,3 +50,19 @@ def trim_to_standoff(path_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: flo
         return np.array(kept)
     kept.append(standoff_point_ned(goal_ned, path_ned[-1], standoff_m))
     return np.array(kept)
+
+
+def continue_from(position_ned: np.ndarray, path_ned: np.ndarray) -> np.ndarray:
+    """``position_ned`` followed by the part of ``path_ned`` still ahead of it.
+
+    Paths are planned from a frame and a position a moment old: by the time one is flown the
+    vehicle has moved on, and going back to the path's old start would undo that. The path is
+    joined at its point nearest the vehicle, dropping that point if it lies behind.
+    """
+    position_ned = np.asarray(position_ned, dtype=float)
+    path_ned = np.asarray(path_ned, dtype=float)
+    nearest = int(np.argmin(np.linalg.norm(path_ned[:, :2] - position_ned[:2], axis=1)))
+    rest = path_ned[nearest:]
+    if len(rest) > 1 and float((rest[0, :2] - position_ned[:2]) @ (rest[1, :2] - rest[0, :2])) < 0:
+        rest = rest[1:]
+    return np.vstack([position_ned, rest])

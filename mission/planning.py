@@ -9,13 +9,14 @@ and cut where it reaches the stand-off circle around the person.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from mission.context import Frame
-from mission.geometry import trim_to_standoff
+from mission.geometry import continue_from, trim_to_standoff
 from perception.camera import CameraIntrinsics, world_to_pixel
 
 log = logging.getLogger(__name__)
@@ -49,6 +50,7 @@ class ApproachPlanner:
         from planner.depth_astar import CameraView, astar_on_depth_px
         from planner.project import pixels_to_floor_ned
 
+        began = time.perf_counter()
         vehicle_ned = np.asarray(vehicle_ned, dtype=float)
         goal_ned = np.asarray(goal_ned, dtype=float)
         direct = ApproachPlan(trim_to_standoff(np.array([vehicle_ned, goal_ned]), goal_ned, standoff_m),
@@ -66,7 +68,7 @@ class ApproachPlanner:
         else:
             path_px = (astar_on_depth_px(frame.depth_m, view, start_px, goal_px, VEHICLE_CLEARANCE_M,
                                          GRID_RESOLUTION_M) if frame.depth_m is not None else None)
-            source, duration_s = "astar", 0.0
+            source, duration_s = "astar", time.perf_counter() - began
         if path_px is None or len(path_px) < 2:
             log.info("no %s path to the goal pixel %s: flying direct", self.kind, np.round(goal_px, 1))
             return direct
@@ -75,18 +77,6 @@ class ApproachPlanner:
         if len(floor_ned) < 2:
             return direct
         floor_ned[:, 2] = -altitude_m
-        path_ned = np.vstack([vehicle_ned, _ahead_of(vehicle_ned, floor_ned)])
+        path_ned = continue_from(vehicle_ned, floor_ned)
         return ApproachPlan(trim_to_standoff(path_ned, goal_ned, standoff_m), source, goal_ned, duration_s)
 
-
-def _ahead_of(vehicle_ned: np.ndarray, path_ned: np.ndarray) -> np.ndarray:
-    """The part of ``path_ned`` from its point nearest the vehicle on.
-
-    The frame was taken a moment before the plan was asked for, so the path's first points
-    (the floor just ahead of where the vehicle *was*) may already be behind it.
-    """
-    nearest = int(np.argmin(np.linalg.norm(path_ned[:, :2] - vehicle_ned[:2], axis=1)))
-    rest = path_ned[nearest:]
-    if len(rest) > 1 and float((rest[0, :2] - vehicle_ned[:2]) @ (rest[1, :2] - rest[0, :2])) < 0:
-        rest = rest[1:]
-    return rest

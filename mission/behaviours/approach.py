@@ -13,12 +13,16 @@ from py_trees.common import Status
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
-from mission.geometry import horizontal_distance_m, yaw_towards_rad
+from mission.geometry import continue_from, horizontal_distance_m, yaw_towards_rad
 from mission.schema import PlannerConfig
 
 STANDOFF_TOLERANCE_M = 0.2
 # Aim this far outside the stand-off: tracking noise and overshoot stay on the safe side.
 STANDOFF_MARGIN_M = 0.15
+# The last stretch is left to the autopilot's position controller (one position target, no
+# velocity feed-forward), which stops on the point instead of coasting past it.
+SETTLE_DISTANCE_M = 0.5
+SETTLED_SPEED_MPS = 0.1
 
 
 class ApproachTarget(MissionBehaviour):
@@ -34,11 +38,16 @@ class ApproachTarget(MissionBehaviour):
         self.planned_goal_ned: np.ndarray | None = None
         self.plans = 0
         self.last_source = ""
+        self.final_ned: np.ndarray | None = None
+        self.final_yaw_rad = 0.0
+        self.settling = False
 
     def initialise(self) -> None:
         self.job = None
         self.planned_s = -np.inf
         self.planned_goal_ned = None
+        self.final_ned = None
+        self.settling = False
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
@@ -50,6 +59,7 @@ class ApproachTarget(MissionBehaviour):
         distance_m = horizontal_distance_m(position_ned, goal_ned)
         if self.job is not None and not self.job.running:
             self._fly(goal_ned)
+        self._settle(position_ned)
         if self._arrived(distance_m):
             self.ctx.stop_flying()
             self.feedback_message = f"at {distance_m:.2f} m from {self.role}"
@@ -81,13 +91,27 @@ class ApproachTarget(MissionBehaviour):
                                  "goal_ned": plan.goal_ned, "waypoints_ned": plan.waypoints_ned})
         self.ctx.record(event="plan", role=self.role, source=plan.source, waypoints=len(plan.waypoints_ned),
                         duration_s=round(plan.duration_s, 4))
-        self.ctx.streamer.fly_path(plan.waypoints_ned, self.ctx.mission.vehicle.speed_mps,
-                                   yaw_rad=yaw_towards_rad(plan.waypoints_ned[0], goal_ned))
+        # planned from where the vehicle was: fly on from where it is now
+        waypoints_ned = continue_from(self.position_ned(), plan.waypoints_ned[1:])
+        self.final_ned = waypoints_ned[-1]
+        self.final_yaw_rad = yaw_towards_rad(waypoints_ned[0], goal_ned)
+        self.settling = False
+        self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, yaw_rad=self.final_yaw_rad)
+
+    def _settle(self, position_ned: np.ndarray) -> None:
+        """Near the path's end, hold a position target on it instead of streaming the carrot."""
+        if self.final_ned is None:
+            return
+        if not self.settling and horizontal_distance_m(position_ned, self.final_ned) < SETTLE_DISTANCE_M:
+            self.ctx.stop_flying()
+            self.settling = True
+        if self.settling:
+            self.ctx.link.send_position_target_ned(self.final_ned, yaw_rad=self.final_yaw_rad)
 
     def _arrived(self, distance_m: float) -> bool:
-        """Inside the stand-off band at the end of a path flown for this goal."""
-        done, _ = self.ctx.streamer.progress
-        return (self.plans > 0 and self.job is None and done
+        """Stopped inside the stand-off band at the end of a path flown for this goal."""
+        speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]))[:2]))
+        return (self.settling and speed_mps < SETTLED_SPEED_MPS
                 and self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M)
 
     def terminate(self, new_status: Status) -> None:

@@ -121,13 +121,13 @@ class YawScan(MissionBehaviour):
         if target.get("state") != "tentative":
             self.looked_s += now_s - self.last_s
         self.last_s = now_s
-        heading = int(self.looked_s // self.dwell_s) + 1
+        heading = int(self.looked_s // self.dwell_s)  # the heading it started on is looked at first
         if heading >= self.headings:
             self.feedback_message = "scanned all round"
             return Status.SUCCESS
         yaw_rad = self.first_yaw_rad + heading * 2.0 * math.pi / self.headings
         self.ctx.link.send_position_target_ned(self.hold_ned, yaw_rad=yaw_rad)
-        self.feedback_message = f"heading {heading} of {self.headings - 1}"
+        self.feedback_message = f"heading {heading + 1} of {self.headings}"
         return Status.RUNNING
 
 
