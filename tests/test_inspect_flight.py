@@ -27,7 +27,7 @@ from btlog_reader import read_btlog
 from log_schema import schema_validator
 from mission.cli import main
 from mission.dryrun import dry_run
-from mission.inspect.html import page_data, render_page
+from mission.inspect.html import map_png, page_data, render_page
 from mission.inspect.logdir import open_log_dir
 from mission.inspect.treetext import tree_at
 from mission.loader import load_mission
@@ -117,9 +117,11 @@ def test_inspect_reports_steps_fallbacks_closest_approach_and_timeline(flown, ca
 
 def test_at_shows_the_tree_and_blackboard_of_the_log_line_at_that_time(flown, capsys):
     lines = raw_lines(flown)
-    line = lines[len(lines) // 2]
-    seconds = line["time_s"] - lines[0]["time_s"]
-    assert main(["inspect", str(flown), "--at", f"{seconds + 0.0001:.4f}"]) == 0
+    seconds = lines[len(lines) // 2]["time_s"] - lines[0]["time_s"] + 0.0001
+    # the last line at or before that time (two ticks can share a vehicle time)
+    at = max(i for i, line in enumerate(lines) if line["time_s"] <= lines[0]["time_s"] + seconds)
+    line = lines[at]
+    assert main(["inspect", str(flown), "--at", f"{seconds:.4f}"]) == 0
     out = capsys.readouterr().out
     assert f"(tick {line['tick']}," in out.splitlines()[0]
     symbols = py_trees.display.unicode_symbols if py_trees.console.has_unicode() else py_trees.display.ascii_symbols
@@ -127,7 +129,7 @@ def test_at_shows_the_tree_and_blackboard_of_the_log_line_at_that_time(flown, ca
         if node["ticked"]:
             shown = f"{node['name']} [{symbols[Status[node['status']]]}]"
             assert shown + (f" -- {node['message']}" if node["message"] else "") in out, shown
-    position = next(l["blackboard"]["/vehicle/position_ned"] for l in reversed(lines[:len(lines) // 2 + 1])
+    position = next(l["blackboard"]["/vehicle/position_ned"] for l in reversed(lines[:at + 1])
                     if "/vehicle/position_ned" in l["blackboard"])
     assert f"/vehicle/position_ned : {json.dumps(position, separators=(', ', ': '))}" in out
 
@@ -169,6 +171,7 @@ def test_html_slider_shows_each_ticks_tree_in_chromium(flown, tmp_path):
     log = open_log_dir(flown)
     page_path = tmp_path / "flight.html"
     page_path.write_text(render_page(log), encoding="utf-8")
+    transform = map_png(log)[1]
     history = log.history
     symbols = dict(py_trees.display.unicode_symbols)
     symbols.update({Status[name]: symbol for name, symbol in page_data(log)["status_symbols"].items()})
@@ -182,6 +185,11 @@ def test_html_slider_shows_each_ticks_tree_in_chromium(flown, tmp_path):
         assert html.unescape(re.sub(r"<[^>]+>", "", tree_html)) == tree_at(history, index, symbols)
         board = html.unescape(re.search(r'<pre id="board">(.*?)</pre>', dom, re.S).group(1))
         assert f'/vehicle/mode' in board and json.dumps(history.blackboard_at(index)["/vehicle/mode"]) in board
+        # the vehicle's marker sits on the map where the blackboard says the vehicle was
+        north, east, _ = history.blackboard_at(index)["/vehicle/position_ned"]
+        x, y = (float(v) for v in re.search(r'<circle id="vehicle" cx="([-0-9.e]+)" cy="([-0-9.e]+)"', dom).groups())
+        assert x == pytest.approx(transform["x0"] + transform["x_per_m"] * east, abs=0.01)
+        assert y == pytest.approx(transform["y0"] + transform["y_per_m"] * north, abs=0.01)
 
 
 def _chromium_dom(url: str, profile: Path) -> str:

@@ -95,8 +95,7 @@ body { font-family: sans-serif; margin: 1em; color: #222; }
 #top { display: flex; gap: 1em; align-items: flex-start; flex-wrap: wrap; }
 #map { position: relative; flex: 0 0 auto; }
 #map img { width: 900px; display: block; }
-#vehicle { position: absolute; width: 14px; height: 14px; margin: -7px 0 0 -7px; border-radius: 50%;
-           background: rgba(255, 0, 200, 0.8); border: 2px solid white; box-shadow: 0 0 3px black; display: none; }
+#overlay { position: absolute; left: 0; top: 0; width: 900px; pointer-events: none; }
 #controls { margin: 0.5em 0; display: flex; gap: 0.6em; align-items: center; }
 #slider { width: 700px; }
 #clock { font-family: monospace; min-width: 22em; }
@@ -178,14 +177,31 @@ function boardText(board) {
   return "Blackboard Data\n" + keys.map((k) => "    " + k.padEnd(width) + " : " + JSON.stringify(board[k])).join("\n");
 }
 
-function placeVehicle(board) {
-  const marker = document.getElementById("vehicle"), img = document.getElementById("map-img");
+// The overlay's viewBox is the PNG's pixels: (east, north) metres map to them linearly.
+const overlay = document.getElementById("overlay");
+overlay.setAttribute("viewBox", "0 0 " + D.map.width + " " + D.map.height);
+function px(ned) { return [D.map.x0 + D.map.x_per_m * ned[1], D.map.y0 + D.map.y_per_m * ned[0]]; }
+
+function drawOverlay(board) {
+  const shapes = [];
+  const plan = board["/planner/plan"];
+  if (plan && plan.waypoints_ned) {
+    const points = plan.waypoints_ned.map((w) => px(w).join(",")).join(" ");
+    shapes.push('<polyline points="' + points + '" fill="none" stroke="#00b5d8" stroke-width="3" opacity="0.9"/>');
+  }
+  Object.keys(board).filter((k) => k.startsWith("/targets/")).forEach((key) => {
+    const target = board[key];
+    if (!target || !target.goal_ned || target.state === "lost") return;
+    const [x, y] = px(target.goal_ned);
+    shapes.push('<circle cx="' + x + '" cy="' + y + '" r="7" fill="none" stroke="black" stroke-width="2"/>' +
+                '<text x="' + (x + 9) + '" y="' + (y - 6) + '" font-size="12">' + esc(key.slice(9) + " (" + target.state + ")") + "</text>");
+  });
   const ned = board["/vehicle/position_ned"];
-  if (!ned || !img.naturalWidth) { marker.style.display = "none"; return; }
-  const scale = img.clientWidth / D.map.width;
-  marker.style.left = (D.map.x0 + D.map.x_per_m * ned[1]) * scale + "px";
-  marker.style.top = (D.map.y0 + D.map.y_per_m * ned[0]) * scale + "px";
-  marker.style.display = "block";
+  if (ned) {
+    const [x, y] = px(ned);
+    shapes.push('<circle id="vehicle" cx="' + x + '" cy="' + y + '" r="7" fill="#ff00c8" stroke="white" stroke-width="2"/>');
+  }
+  overlay.innerHTML = shapes.join("");
 }
 
 function show(i) {
@@ -196,7 +212,7 @@ function show(i) {
   document.getElementById("clock").textContent =
     "+" + D.times[i].toFixed(1) + " s  tick " + i + " of " + (N - 1) + "  " + step;
   document.body.dataset.tick = i;
-  placeVehicle(state.board);
+  drawOverlay(state.board);
 }
 
 slider.addEventListener("input", () => show(Number(slider.value)));
@@ -219,7 +235,6 @@ function tickAt(seconds) {       // the last tick at or before `seconds` after t
 const start = /[#&]t=([0-9.]+)/.exec(location.hash);
 slider.value = start ? tickAt(Number(start[1])) : 0;
 slider.dispatchEvent(new Event("input"));
-document.getElementById("map-img").addEventListener("load", () => show(Number(slider.value)));
 """
 
 _PAGE = """<!DOCTYPE html>
@@ -237,7 +252,7 @@ _PAGE = """<!DOCTYPE html>
   <span id="clock"></span>
 </div>
 <div id="top">
-  <div id="map"><img id="map-img" alt="map of the flight" src="data:image/png;base64,{png}"><div id="vehicle"></div></div>
+  <div id="map"><img id="map-img" alt="map of the flight" src="data:image/png;base64,{png}"><svg id="overlay"></svg></div>
   <pre id="board"></pre>
 </div>
 <pre id="tree"></pre>
