@@ -16,8 +16,14 @@ the person), and the render: ``render_width`` × ``render_height`` with the D455
 area-resized to 64×64 (as the paper resizes its frames; rendering smaller is the same image up to
 antialiasing, see ``DatasetConfig``).
 
-Deterministic: sample k of a split depends only on (seed, split, k), whatever the worker count.
-Stored as compressed ``.npz`` shards of ``SHARD_SIZE`` samples.
+Deterministic: sample k of a split depends only on (seed, split, k), whatever the worker count,
+and the first n samples of a split are the same whatever the split's size.
+Stored as compressed ``.npz`` shards of ``SHARD_SIZE`` samples, keys per sample: ``rgb``
+(64×64×3 uint8), ``depth_m`` (64×64, nearest-resized), ``mask`` (3×64×64 float16 in [0, 1]),
+``start_px``/``goal_px`` (64×64 pixels), ``path_px``/``path_len`` (the ground truth, padded),
+``astar_length_m`` (the floor length of the taut A* path), ``occupancy`` (packed
+STORED_GRID_CELLS² inflated floor grid) with ``occupancy_origin_ne``, the camera pose
+(``camera_position_ned``, ``camera_world_from_camera``) and the world ``family``.
 """
 from __future__ import annotations
 
