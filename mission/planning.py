@@ -53,8 +53,9 @@ class ApproachPlanner:
         began = time.perf_counter()
         vehicle_ned = np.asarray(vehicle_ned, dtype=float)
         goal_ned = np.asarray(goal_ned, dtype=float)
-        direct = ApproachPlan(trim_to_standoff(np.array([vehicle_ned, goal_ned]), goal_ned, standoff_m),
-                              "direct", goal_ned)
+        # straight there at the mission altitude (the goal itself is on the floor)
+        level_ned = np.array([[vehicle_ned[0], vehicle_ned[1], -altitude_m], [goal_ned[0], goal_ned[1], -altitude_m]])
+        direct = ApproachPlan(trim_to_standoff(level_ned, goal_ned, standoff_m), "direct", goal_ned)
         intr = self.intrinsics
         goal_px, goal_depth = world_to_pixel(np.array([[goal_ned[0], goal_ned[1], 0.0]]), intr, frame.pose)
         goal_px = goal_px[0]
@@ -77,6 +78,6 @@ class ApproachPlanner:
         if len(floor_ned) < 2:
             return direct
         floor_ned[:, 2] = -altitude_m
-        path_ned = continue_from(vehicle_ned, floor_ned)
+        path_ned = continue_from(level_ned[0], floor_ned)
         return ApproachPlan(trim_to_standoff(path_ned, goal_ned, standoff_m), source, goal_ned, duration_s)
 
