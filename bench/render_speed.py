@@ -28,14 +28,23 @@ SIZES = ((640, 480), (512, 512), (64, 64))
 
 
 def route_poses(world: World, count: int) -> list:
-    """Camera poses along home → each site in turn, facing the way of travel."""
+    """Camera poses along home → each site in turn, facing the way of travel.
+
+    Points of the straight legs that fall in an obstacle (with 0.5 m clearance) are skipped:
+    a vehicle flies round, it does not sit inside a wall.
+    """
     stops = [world.home_ned[:2]] + [site.position_ned[:2] for site in world.sites.values()]
     legs = list(zip(stops[:-1], stops[1:]))
+    grid = world.occupancy_grid(0.1, 0.5)
     poses = []
-    for k in range(count):
+    k = 0
+    while len(poses) < count:
         a, b = legs[k % len(legs)]
-        frac = (k // len(legs)) / max(1, count // len(legs))
+        frac = ((k // len(legs)) % count) / count
+        k += 1
         position = a + (b - a) * frac
+        if not grid.is_free_ne(position[None])[0]:
+            continue
         yaw = math.atan2(b[1] - a[1], b[0] - a[0])
         poses.append(camera_pose_from_vehicle(np.array([*position, -1.5]), 0.0, 0.0, yaw,
                                               CameraMount()))

@@ -87,6 +87,7 @@ class Appearance:
     dry_grass_rgb: np.ndarray
     wall_rgb: np.ndarray
     trim_rgb: np.ndarray
+    door_rgb: np.ndarray
     ceiling_rgb: np.ndarray
     fence_rgb: np.ndarray
     sky_horizon_rgb: np.ndarray
@@ -128,6 +129,7 @@ class Appearance:
             grass_rgb=choose(((80, 130, 50), (95, 140, 55), (70, 115, 45), (105, 135, 60)), 10.0),
             dry_grass_rgb=choose(((150, 140, 80), (130, 120, 70)), 10.0),
             wall_rgb=choose(wall), trim_rgb=choose(((80, 70, 60), (200, 200, 200), (60, 60, 65))),
+            door_rgb=choose(((120, 80, 50), (150, 150, 155), (90, 110, 140), (170, 130, 90))),
             ceiling_rgb=choose(((235, 235, 230), (215, 215, 210)), 8.0),
             fence_rgb=choose(((150, 110, 70), (120, 90, 60), (170, 160, 140)), 12.0),
             sky_horizon_rgb=choose(((200, 215, 230), (220, 220, 215), (190, 205, 225)), 8.0),

@@ -21,7 +21,7 @@ from sim.scene import Primitive
 from sim.shadows import static_floor_shadows
 from sim.world_model import World
 
-_FINEST_TEXEL_M = 0.02
+_FINEST_TEXEL_M = 0.025
 _MAX_TEXELS = 3_000_000
 
 
@@ -93,9 +93,10 @@ class FloorTexture:
         """Write the lit floor into ``out`` (H×W×3) where ``on_floor``; ``footprint_m`` is the
         width of each pixel on the floor."""
         level = np.searchsorted(self._thresholds, footprint_m).astype(np.int8)
+        level[~on_floor] = -1
         # Which levels each row uses, from per-row extremes (cheaper than a mask per level).
+        highest = level.max(axis=1)
         lowest = np.where(on_floor, level, np.int8(127)).min(axis=1)
-        highest = np.where(on_floor, level, np.int8(-1)).max(axis=1)
         width = out.shape[1]
         for k in range(len(self._levels)):
             rows = np.flatnonzero((lowest <= k) & (highest >= k))
@@ -106,5 +107,4 @@ class FloorTexture:
             band = cv2.warpPerspective(self._levels[k], warp, (width, r1 - r0),
                                        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                                        borderMode=cv2.BORDER_REPLICATE)
-            mine = on_floor[r0:r1] & (level[r0:r1] == k)
-            np.copyto(out[r0:r1], band, where=mine[:, :, None])
+            np.copyto(out[r0:r1], band, where=(level[r0:r1] == k)[:, :, None])

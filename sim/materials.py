@@ -1,7 +1,8 @@
 """Surface materials: the albedo a primitive shows at the points where it is hit.
 
-A material sees only the winning pixels of its primitive, as a :class:`SurfaceHits` batch, and
-returns float32 RGB albedo in 0..1 per point. Lighting is applied afterwards by the renderer.
+A material sees only the winning pixels of its primitive, as a :class:`SurfaceHits` batch
+(points and normals as 3×K arrays, see :mod:`sim.rows`), and returns float32 RGB albedo in
+0..1 per point (K×3). Lighting is applied afterwards by the renderer.
 Foliage also has a cut-out: at grazing angles some leafy edge pixels let the ray through, so
 bushes get ragged outlines instead of smooth ellipses.
 """
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.rows import middle_of_three, normalise3
 from sim.textures import NoiseBank, foliage, grass
 
 
@@ -18,9 +20,9 @@ from sim.textures import NoiseBank, foliage, grass
 class SurfaceHits:
     """The pixels one primitive wins: world and local points, unit world normals, pixel size."""
 
-    p_world: np.ndarray      # K×3 NED metres
-    p_local: np.ndarray      # K×3 in the primitive's frame
-    normal_world: np.ndarray  # K×3, unit
+    p_world: np.ndarray      # 3×K NED metres (one row per axis)
+    p_local: np.ndarray      # 3×K in the primitive's frame
+    normal_world: np.ndarray  # 3×K, unit
     footprint_m: np.ndarray  # K: the width of one pixel on the surface
 
 
@@ -33,11 +35,11 @@ class Material:
         self.rgb = np.asarray(rgb, dtype=np.float32)
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
-        return np.broadcast_to(self.rgb, hits.p_world.shape).copy()
+        return np.broadcast_to(self.rgb, (hits.p_world.shape[1], 3)).copy()
 
     def cutout(self, p_local: np.ndarray, grazing: np.ndarray, noise: NoiseBank) -> np.ndarray:
         """Which hits to let through (K bool); only called when ``has_cutout``."""
-        return np.zeros(len(p_local), dtype=bool)
+        return np.zeros(p_local.shape[1], dtype=bool)
 
     def shading_normals(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
         """The normals lighting uses; bumpy materials tilt them."""
@@ -53,13 +55,13 @@ class PaintedMaterial(Material):
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
         p = hits.p_local
-        blotch = 0.9 + 0.2 * noise.coarse_at(p[:, 0] + p[:, 2], p[:, 1] - p[:, 2], 10.0)
-        grain = 0.95 + 0.1 * noise.fine_at(p[:, 1] + p[:, 2], p[:, 0] + p[:, 2], 60.0)
+        blotch = 0.9 + 0.2 * noise.coarse_at(p[0] + p[2], p[1] - p[2], 10.0)
+        grain = 0.95 + 0.1 * noise.fine_at(p[1] + p[2], p[0] + p[2], 60.0)
         shade = blotch * grain
         if self.box_half_m is not None:
             # Distance to the nearest edge of the face: the middle of the three slack values.
-            slack = self.box_half_m - np.abs(p)
-            edge_m = slack.sum(axis=1) - slack.max(axis=1) - slack.min(axis=1)
+            slack = self.box_half_m[:, None] - np.abs(p)
+            edge_m = middle_of_three(slack)
             shade = shade * (0.75 + 0.25 * np.clip(edge_m / 0.04, 0.0, 1.0))
         return self.rgb * shade[:, None]
 
@@ -77,11 +79,9 @@ class BandedMaterial(Material):
         self.cloth = cloth
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
-        height_m = -hits.p_world[:, 2]
-        band = np.minimum(np.searchsorted(self.tops_m, height_m), len(self.tops_m) - 1)
         p = hits.p_world
-        folds = 1.0 - self.cloth / 2 + self.cloth * noise.coarse_at(p[:, 0] + p[:, 1], p[:, 2],
-                                                                     25.0)
+        band = np.minimum(np.searchsorted(self.tops_m, -p[2]), len(self.tops_m) - 1)
+        folds = 1.0 - self.cloth / 2 + self.cloth * noise.coarse_at(p[0] + p[1], p[2], 25.0)
         return self.colours[band] * folds[:, None]
 
 
@@ -98,7 +98,7 @@ class HeadMaterial(Material):
         self.hairline = hairline
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
-        x, y, z = hits.p_local[:, 0], hits.p_local[:, 1], hits.p_local[:, 2]
+        x, y, z = hits.p_local
         hair = (z > self.hairline) | ((x < -0.25) & (z > -0.45))
         eye = (x > 0.75) & (np.abs(np.abs(y) - 0.33) < 0.1) & (np.abs(z - 0.12) < 0.08)
         colour = np.where(hair[:, None], self.hair, self.rgb)
@@ -115,15 +115,13 @@ class FoliageMaterial(Material):
 
     def shading_normals(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
         # Each leaf clump faces its own way, so the bush is lit unevenly, not as a smooth ball.
-        p = hits.p_world
-        tilt = np.stack([noise.fine_at(p[:, 0] + p[:, 2], p[:, 1], 30.0),
-                         noise.fine_at(p[:, 1] - p[:, 2], p[:, 0], 30.0),
-                         noise.fine_at(p[:, 0] - p[:, 1], p[:, 2], 30.0)], axis=1) - 0.5
-        bumped = hits.normal_world + 1.4 * tilt
-        return bumped / np.linalg.norm(bumped, axis=1, keepdims=True)
+        x, y, z = hits.p_world
+        tilt = np.stack([noise.fine_at(x + z, y, 30.0), noise.fine_at(y - z, x, 30.0),
+                         noise.fine_at(x - y, z, 30.0)]) - 0.5
+        return normalise3(hits.normal_world + 1.4 * tilt)
 
     def cutout(self, p_local: np.ndarray, grazing: np.ndarray, noise: NoiseBank) -> np.ndarray:
-        leafy = noise.fine_at(p_local[:, 0] * 3.0 + p_local[:, 2], p_local[:, 1] * 3.0, 25.0)
+        leafy = noise.fine_at(p_local[0] * 3.0 + p_local[2], p_local[1] * 3.0, 25.0)
         return leafy > 0.35 + 1.6 * grazing
 
 
@@ -135,5 +133,4 @@ class GroundMaterial(Material):
         self.dry_rgb = np.asarray(dry_rgb, dtype=np.float32)
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
-        p = hits.p_world
-        return grass(noise, p[:, 0], p[:, 1], self.rgb, self.dry_rgb)
+        return grass(noise, hits.p_world[0], hits.p_world[1], self.rgb, self.dry_rgb)

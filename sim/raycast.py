@@ -9,7 +9,7 @@ turns a unit sphere into an ellipsoid for free.
 ``intersect_*`` return the distance ``t`` per ray (``inf`` where the ray misses or the hit is
 behind the origin); only the first intersection in front of the origin counts, as the camera is
 never inside a shape. ``normal_*`` give the outward local normal (not normalised) at local
-surface points, so the renderer can shade the few pixels a shape wins without keeping normals
+surface points (3×K arrays, one row per axis), so the renderer can shade the few pixels a shape wins without keeping normals
 for every ray it tried.
 """
 from __future__ import annotations
@@ -36,13 +36,13 @@ def intersect_box(o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
 
 
 def normal_box(p: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Normals at surface points ``p`` (N×3) of the box: the face the point lies closest to."""
-    closeness = np.abs(p) / half
-    axis = np.argmax(closeness, axis=1)
-    normal = np.zeros_like(p)
-    rows = np.arange(len(p))
-    normal[rows, axis] = np.sign(p[rows, axis])
-    return normal
+    """Normals at surface points ``p`` (3×K) of the box: the face the point lies closest to."""
+    cx, cy, cz = (np.abs(p[axis]) / half[axis] for axis in range(3))
+    on_x = (cx >= cy) & (cx >= cz)
+    on_y = ~on_x & (cy >= cz)
+    on_z = ~on_x & ~on_y
+    return np.stack([np.where(on_x, np.sign(p[0]), 0.0), np.where(on_y, np.sign(p[1]), 0.0),
+                     np.where(on_z, np.sign(p[2]), 0.0)]).astype(p.dtype)
 
 
 def intersect_cylinder(o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
@@ -65,12 +65,10 @@ def intersect_cylinder(o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.nda
 
 
 def normal_cylinder(p: np.ndarray, radius: float, half_height: float) -> np.ndarray:
-    on_cap = (half_height - np.abs(p[:, 2])) < (radius - np.hypot(p[:, 0], p[:, 1]))
-    normal = p.copy()
-    normal[:, 2] = 0.0
-    normal[on_cap] = 0.0
-    normal[on_cap, 2] = np.sign(p[on_cap, 2])
-    return normal
+    on_cap = (half_height - np.abs(p[2])) < (radius - np.hypot(p[0], p[1]))
+    side = ~on_cap
+    return np.stack([p[0] * side, p[1] * side, np.where(on_cap, np.sign(p[2]), 0.0)]
+                    ).astype(p.dtype)
 
 
 def intersect_sphere(o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndarray,
@@ -125,9 +123,12 @@ def intersect_capsule(o: np.ndarray, dx: np.ndarray, dy: np.ndarray, dz: np.ndar
 
 
 def normal_capsule(p: np.ndarray, a_end: np.ndarray, b_end: np.ndarray) -> np.ndarray:
-    axis = b_end - a_end
-    length_sq = float(axis @ axis)
+    a_end = np.asarray(a_end, dtype=p.dtype)[:, None]
+    axis = np.asarray(b_end, dtype=p.dtype)[:, None] - a_end
+    length_sq = float((axis * axis).sum())
     if length_sq < 1e-18:
         return p - a_end
-    along = np.clip((p - a_end) @ axis / length_sq, 0.0, 1.0)
-    return p - (a_end + along[:, None] * axis)
+    rel = p - a_end
+    along = np.clip((rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2]) / length_sq,
+                    0.0, 1.0)
+    return rel - along * axis

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraPose
@@ -24,6 +25,7 @@ from sim import textures
 from sim.appearance import Appearance, person_colours, stable_rng
 from sim.floor_texture import FloorTexture
 from sim.materials import SurfaceHits
+from sim.rows import dot3
 from sim.scene import Primitive, person_primitives, static_primitives
 from sim.shadows import PersonShadows
 from sim.world_model import World
@@ -131,7 +133,8 @@ class Renderer:
             surface[sub][wins] = _SHAPE
 
         rgb = self._shade(pose, origin, dx, dy, dz, zbuf, surface, winner, primitives, rects, t_s)
-        depth_m = np.where(np.isfinite(zbuf), zbuf, 0.0).astype(np.float32)
+        zbuf[np.isinf(zbuf)] = 0.0   # the sky: no depth
+        depth_m = zbuf
         people = self._person_boxes(pose, origin, primitives, winner, t_s)
         return Frame(rgb=rgb, depth_m=depth_m, people=people, t_s=float(t_s), pose=pose)
 
@@ -165,11 +168,11 @@ class Renderer:
     def _cut(self, prim: Primitive, origin: np.ndarray, t: np.ndarray, dx: np.ndarray,
              dy: np.ndarray, dz: np.ndarray, wins: np.ndarray) -> np.ndarray:
         """Which winning pixels a see-through material lets pass (mask over the rect)."""
-        d = np.stack([dx[wins], dy[wins], dz[wins]], axis=1)
-        p_world = origin + t[wins, None] * d
+        d = np.stack([dx[wins], dy[wins], dz[wins]])
+        p_world = origin.astype(np.float32)[:, None] + t[wins] * d
         p_local = prim.to_local(p_world)
         normals = prim.normals_world(p_local)
-        grazing = np.abs(np.sum(normals * d, axis=1)) / np.linalg.norm(d, axis=1)
+        grazing = np.abs(dot3(normals, d)) / np.sqrt(dot3(d, d))
         cut = np.zeros(wins.shape, dtype=bool)
         cut[wins] = prim.material.cutout(p_local, grazing, self.noise)
         return cut
@@ -227,26 +230,27 @@ class Renderer:
         light_dir = app.light_dir_ned
 
         def rays(pixels: np.ndarray) -> np.ndarray:
-            return np.stack([dx.ravel()[pixels], dy.ravel()[pixels], dz.ravel()[pixels]], axis=1)
+            """Ray directions (3×K) of flat pixel indices."""
+            return np.stack([dx.ravel()[pixels], dy.ravel()[pixels], dz.ravel()[pixels]])
 
         def lit(albedo: np.ndarray, normals: np.ndarray) -> np.ndarray:
-            upness = -normals[:, 2]
-            diffuse = np.maximum(normals[:, 0] * light_dir[0] + normals[:, 1] * light_dir[1]
-                                 + normals[:, 2] * light_dir[2], 0.0)
-            light = app.ambient * (0.85 + 0.15 * upness) + app.key_light * diffuse
+            diffuse = np.maximum(dot3(normals, light_dir), 0.0)
+            light = app.ambient * (0.85 - 0.15 * normals[2]) + app.key_light * diffuse
             return albedo * light[:, None]
+
+        def hit_points(pixels: np.ndarray, d: np.ndarray) -> np.ndarray:
+            return origin[:, None] + zbuf.ravel()[pixels] * d
 
         image = colour.reshape(height, width, 3)
         self._shade_floor(image, zbuf, dx, dy, dz, surface == _FLOOR, pose, t_s)
         for kind in (_WALL_N, _WALL_E):
             px = np.flatnonzero(flat_surface == kind)
             if len(px):
-                p = origin + zbuf.ravel()[px, None] * rays(px)
-                _put_rows(colour, px, self._shade_wall(p, kind, lit))
+                _put_rows(colour, px, self._shade_wall(hit_points(px, rays(px)), kind, lit))
         px = np.flatnonzero(flat_surface == _CEILING)
         if len(px):
-            p = origin + zbuf.ravel()[px, None] * rays(px)
-            albedo = textures.ceiling(self.noise, p[:, 0], p[:, 1], app.ceiling_rgb)
+            p = hit_points(px, rays(px))
+            albedo = textures.ceiling(self.noise, p[0], p[1], app.ceiling_rgb)
             _put_rows(colour, px, albedo * app.ambient * 1.1)
         px = np.flatnonzero(flat_surface == _SKY)
         if len(px):
@@ -263,10 +267,10 @@ class Renderer:
             px = (local // (c1 - c0) + r0) * width + (local % (c1 - c0) + c0)
             d = rays(px)
             depth = zbuf.ravel()[px]
-            p_world = origin + depth[:, None] * d
+            p_world = hit_points(px, d)
             p_local = prim.to_local(p_world)
             normals = prim.normals_world(p_local)
-            cos_view = np.abs(np.einsum("ij,ij->i", normals, d)) / self._ray_length.ravel()[px]
+            cos_view = np.abs(dot3(normals, d)) / self._ray_length.ravel()[px]
             footprint = depth * self._ray_length.ravel()[px] / fx / np.maximum(cos_view, 0.15)
             hits = SurfaceHits(p_world, p_local, normals, footprint)
             albedo = prim.material.albedo(hits, self.noise)
@@ -274,8 +278,9 @@ class Renderer:
 
         image *= self._gain
         image += self._offset
-        np.clip(image, 0.0, 255.0, out=image)
-        return image.astype(np.uint8)
+        # Saturating conversion to uint8 in one C pass (the grain can dip a pixel below 0,
+        # which the absolute value folds back by at most a few levels).
+        return cv2.convertScaleAbs(image)
 
     def _shade_floor(self, image: np.ndarray, zbuf: np.ndarray, dx: np.ndarray,
                      dy: np.ndarray, dz: np.ndarray, on_floor: np.ndarray, pose: CameraPose,
@@ -309,26 +314,29 @@ class Renderer:
     def _shade_wall(self, p: np.ndarray, kind: int, lit) -> np.ndarray:
         app = self.appearance
         arena = self.world.arena
+        zero = np.zeros(p.shape[1], dtype=np.float32)
         if kind == _WALL_N:
-            along = p[:, 1]
-            sign = np.where(p[:, 0] > (arena.north_min + arena.north_max) / 2, -1.0, 1.0)
-            normals = np.stack([sign, np.zeros_like(sign), np.zeros_like(sign)], axis=1)
+            along = p[1]
+            sign = np.where(p[0] > (arena.north_min + arena.north_max) / 2, -1.0, 1.0)
+            normals = np.stack([sign, zero, zero])
         else:
-            along = p[:, 0]
-            sign = np.where(p[:, 1] > (arena.east_min + arena.east_max) / 2, -1.0, 1.0)
-            normals = np.stack([np.zeros_like(sign), sign, np.zeros_like(sign)], axis=1)
-        height = -p[:, 2]
+            along = p[0]
+            sign = np.where(p[1] > (arena.east_min + arena.east_max) / 2, -1.0, 1.0)
+            normals = np.stack([zero, sign, zero])
+        height = -p[2]
         if self.world.environment == "outdoor":
             albedo = textures.fence(self.noise, along, height, app.fence_rgb)
         else:
-            albedo = textures.painted_wall(self.noise, along, height, app.wall_rgb, app.trim_rgb)
+            wall_key = 2 * int(kind == _WALL_E) + (sign > 0)   # which of the four walls
+            albedo = textures.painted_wall(self.noise, along, height, wall_key, app.wall_rgb,
+                                           app.trim_rgb, app.door_rgb)
         return lit(albedo, normals.astype(np.float32))
 
     def _shade_sky(self, d: np.ndarray) -> np.ndarray:
         app = self.appearance
-        horizontal = np.hypot(d[:, 0], d[:, 1])
-        elevation = np.arctan2(-d[:, 2], horizontal)
-        azimuth = np.arctan2(d[:, 1], d[:, 0])
+        horizontal = np.hypot(d[0], d[1])
+        elevation = np.arctan2(-d[2], horizontal)
+        azimuth = np.arctan2(d[1], d[0])
         colour = textures.sky(self.noise, elevation, azimuth, app.sky_horizon_rgb,
                               app.sky_zenith_rgb)
         # A line of trees beyond the fence, its top wavering with the direction.

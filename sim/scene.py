@@ -14,6 +14,7 @@ import numpy as np
 
 from sim import raycast
 from sim.appearance import Appearance, PersonColours, object_colour
+from sim.rows import apply3, normalise3
 from sim.materials import (BandedMaterial, FoliageMaterial, GroundMaterial, HeadMaterial,
                            Material, PaintedMaterial)
 from sim.world_model import BoxObstacle, Occluder, Person, PersonState, World
@@ -44,6 +45,7 @@ class Primitive:
         self.corners_ned = corners @ world_from_local.T + self.centre_ned
         # Ray casting runs in float32: float64 constants would silently promote every array.
         self._matrix32 = self.local_from_world.astype(np.float32)
+        self._centre32 = self.centre_ned.astype(np.float32)[:, None]
         self._params32 = tuple(np.asarray(p, dtype=np.float32) if isinstance(p, np.ndarray)
                                else float(p) for p in self.params)
 
@@ -79,10 +81,11 @@ class Primitive:
         return raycast.intersect_capsule(o, lx, ly, lz, *params)
 
     def to_local(self, p_world: np.ndarray) -> np.ndarray:
-        return _apply(self._matrix32, p_world - self.centre_ned.astype(np.float32))
+        """Local coordinates (3×K) of world points (3×K)."""
+        return apply3(self._matrix32, p_world - self._centre32)
 
     def normals_world(self, p_local: np.ndarray) -> np.ndarray:
-        """Unit outward normals in the world at local surface points (K×3)."""
+        """Unit outward normals in the world (3×K) at local surface points (3×K)."""
         if self.shape == "box":
             n_local = raycast.normal_box(p_local, self.params[0])
         elif self.shape == "cylinder":
@@ -92,19 +95,7 @@ class Primitive:
         else:
             n_local = raycast.normal_capsule(p_local, self.params[0], self.params[1])
         # Normals map by the transpose of the world-to-local map.
-        n_world = _apply(self._matrix32.T, n_local.astype(np.float32, copy=False))
-        length = np.sqrt(np.einsum("ij,ij->i", n_world, n_world))
-        return n_world / np.maximum(length, 1e-9)[:, None]
-
-
-def _apply(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """``points @ matrix.T`` for K×3 points, column by column: NumPy's matmul is slow for
-    tall, thin arrays like these."""
-    x, y, z = points[:, 0], points[:, 1], points[:, 2]
-    out = np.empty(points.shape, dtype=np.float32)
-    for row in range(3):
-        out[:, row] = matrix[row, 0] * x + matrix[row, 1] * y + matrix[row, 2] * z
-    return out
+        return normalise3(apply3(self._matrix32.T, n_local.astype(np.float32, copy=False)))
 
 
 def _yawed_frame(yaw_rad: float, scale: np.ndarray | None = None) -> np.ndarray:

@@ -7,11 +7,13 @@ pixel is wider than they are, which keeps far floors from shimmering.
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 _BITS = 8
 _SIZE = 1 << _BITS
-_MASK = _SIZE - 1
+# The smooth texture is stored this many times finer, so close-ups show no blocks.
+_COARSE_UPSAMPLE_BITS = 2
 
 
 def _fractal_noise(rng: np.random.Generator, size: int, beta: float) -> np.ndarray:
@@ -37,22 +39,31 @@ class NoiseBank:
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.fine = _fractal_noise(rng, _SIZE, 1.0)
-        self.coarse = _fractal_noise(rng, _SIZE, 2.0)
+        coarse = _fractal_noise(rng, _SIZE, 2.0)
+        # Upsample with wrap-around padding so the finer copy still tiles.
+        pad = 4
+        padded = np.pad(coarse, pad, mode="wrap")
+        scale = 1 << _COARSE_UPSAMPLE_BITS
+        big = cv2.resize(padded, None, fx=scale, fy=scale, interpolation=cv2.INTER_CUBIC)
+        self.coarse = np.ascontiguousarray(big[pad * scale:-pad * scale, pad * scale:-pad * scale])
         self.table = rng.random((64, 64, 3)).astype(np.float32)
 
     @staticmethod
-    def _sample(texture: np.ndarray, a: np.ndarray, b: np.ndarray,
+    def _sample(texture: np.ndarray, bits: int, a: np.ndarray, b: np.ndarray,
                 texels_per_m: float) -> np.ndarray:
-        i = (a * texels_per_m).astype(np.int32) & _MASK
-        j = (b * texels_per_m).astype(np.int32) & _MASK
+        mask = (1 << bits) - 1
+        i = (a * texels_per_m).astype(np.int32) & mask
+        j = (b * texels_per_m).astype(np.int32) & mask
         # One flat take is much faster than indexing the 2-D texture with two arrays.
-        return np.take(texture.ravel(), (i << _BITS) | j)
+        return np.take(texture.ravel(), (i << bits) | j)
 
     def fine_at(self, a: np.ndarray, b: np.ndarray, texels_per_m: float) -> np.ndarray:
-        return self._sample(self.fine, a, b, texels_per_m)
+        return self._sample(self.fine, _BITS, a, b, texels_per_m)
 
     def coarse_at(self, a: np.ndarray, b: np.ndarray, texels_per_m: float) -> np.ndarray:
-        return self._sample(self.coarse, a, b, texels_per_m)
+        """Smooth noise; ``texels_per_m`` counts texels of the 256² original."""
+        bits = _BITS + _COARSE_UPSAMPLE_BITS
+        return self._sample(self.coarse, bits, a, b, texels_per_m * (1 << _COARSE_UPSAMPLE_BITS))
 
     def cell_random(self, i: np.ndarray, j: np.ndarray) -> np.ndarray:
         """Three random numbers in 0..1 per integer cell (N×3), the same every time."""
@@ -119,10 +130,29 @@ def grass(noise: NoiseBank, n: np.ndarray, e: np.ndarray, base_rgb: np.ndarray,
 
 
 def painted_wall(noise: NoiseBank, along: np.ndarray, height: np.ndarray,
-                 base_rgb: np.ndarray, trim_rgb: np.ndarray) -> np.ndarray:
+                 wall_key: np.ndarray,
+                 base_rgb: np.ndarray, trim_rgb: np.ndarray, door_rgb: np.ndarray) -> np.ndarray:
+    """A painted wall with a skirting board, and doors and windows here and there.
+
+    The wall is cut into 4 m bays; a bay's random draw (per ``wall_key``, so the four walls
+    differ) gives it a door, a window or nothing. Window panes come out above 1: daylight.
+    """
     shade = (0.92 + 0.12 * noise.coarse_at(along, height, 4.0))[:, None]
     colour = base_rgb * shade
-    skirting = (height < 0.12)[:, None]
+    bay = np.floor(along / 4.0)
+    draw = noise.cell_random(bay, np.broadcast_to(wall_key, bay.shape))
+    offset = np.mod(along, 4.0) - (1.0 + 2.0 * draw[:, 1])   # distance from the bay's feature
+    door = (draw[:, 0] < 0.3) & (np.abs(offset) < 0.5) & (height < 2.15)
+    window = ((draw[:, 0] > 0.6) & (np.abs(offset) < 0.45 + 0.5 * draw[:, 2])
+              & (height > 0.9) & (height < 2.2))
+    frame = (door & ((np.abs(offset) > 0.44) | (height > 2.09))) | (
+        window & ((np.abs(offset) > 0.40 + 0.5 * draw[:, 2]) | (height < 0.95) | (height > 2.15)
+                  | (np.abs(offset) < 0.025)))
+    pane = np.float32(1.25) * np.array([0.85, 0.92, 1.0], dtype=np.float32)
+    colour = np.where(window[:, None], pane, colour)
+    colour = np.where(door[:, None], door_rgb * shade, colour)
+    colour = np.where(frame[:, None], trim_rgb, colour)
+    skirting = ((height < 0.12) & ~door)[:, None]
     return np.where(skirting, trim_rgb, colour)
 
 
@@ -158,16 +188,17 @@ def sky(noise: NoiseBank, elevation: np.ndarray, azimuth: np.ndarray, horizon_rg
 def _triplanar(sample, p: np.ndarray, weights: np.ndarray, texels_per_m: float) -> np.ndarray:
     """A 2-D texture wrapped on a curved surface: three axis-aligned projections, blended by
     how much the surface faces each axis, so no side of the shape gets stretched streaks."""
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    return (weights[:, 0] * sample(y, z, texels_per_m) + weights[:, 1] * sample(z, x, texels_per_m)
-            + weights[:, 2] * sample(x, y, texels_per_m))
+    x, y, z = p
+    return (weights[0] * sample(y, z, texels_per_m) + weights[1] * sample(z, x, texels_per_m)
+            + weights[2] * sample(x, y, texels_per_m))
 
 
 def foliage(noise: NoiseBank, p: np.ndarray, normals: np.ndarray,
             base_rgb: np.ndarray) -> np.ndarray:
-    """Leafy green at points ``p`` (K×3): light and dark clumps, bright leaves, dark gaps."""
+    """Leafy green at points ``p`` (3×K, normals likewise): light and dark clumps, bright
+    leaves, dark gaps."""
     weights = normals ** 4
-    weights /= weights.sum(axis=1, keepdims=True)
+    weights /= weights[0] + weights[1] + weights[2]
     clumps = _triplanar(noise.coarse_at, p, weights, 18.0)
     leaves = _triplanar(noise.fine_at, p, weights, 90.0)
     light = 0.35 + 0.7 * clumps + 0.5 * leaves
