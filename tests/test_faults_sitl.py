@@ -18,8 +18,8 @@ SPEEDUP = 20.0
 PLAN = """\
 link: {packet_loss_pct: 10, blackouts_s: [[2.0, 3.0]]}
 rejected_commands: [{command: MAV_CMD_DO_GRIPPER, result: MAV_RESULT_TEMPORARILY_REJECTED}]
-battery: {sag_v: 0.5, windows_s: [[4.0, 1000.0]]}
-position_drift: {rate_ned_mps: [0.5, 0.0, 0.0], windows_s: [[5.0, 7.0]]}
+battery: {sag_v: 0.5, windows_s: [[6.0, 1000.0]]}
+position_drift: {rate_ned_mps: [0.5, 0.0, 0.0], windows_s: [[7.0, 9.0]]}
 """
 
 
@@ -38,17 +38,17 @@ def flight(tmp_path_factory):
                          config=SitlConfig(ekf_ready_s=1.0, params={"GRIP_ENABLE": 1}),
                          faults=plan.sitl_faults()).start()
     link = VehicleLink(sitl.connect_url, tlog_path=tlog, link_timeout_s=5.0)
-    voltages_v: dict[str, float] = {}
+    # read before the sag window opens (connecting may take many simulated seconds: lost acks
+    # are retried after a wall-clock timeout)
+    voltages_v = {"before sag": sitl.state.battery_voltage_v}
     try:
         link.connect(timeout_s=10.0)
-        _wait_sim(sitl, 3.5)
-        voltages_v["before sag"] = sitl.state.battery_voltage_v
         try:
             link.gripper(True)
             rejected = None
         except CommandRejected as error:
             rejected = error
-        _wait_sim(sitl, 9.0)
+        _wait_sim(sitl, 11.0)
         state = sitl.state
         reported = link.wait_telemetry(lambda t: t.battery_voltage_v < voltages_v["before sag"] - 0.4, timeout_s=5.0)
     finally:
@@ -74,12 +74,14 @@ def test_nothing_comes_through_in_the_blackout(flight):
 
 
 def test_packets_are_lost_at_about_the_rate_asked(flight):
-    sequence = [m.get_seq() for m in _vehicle_messages(flight["tlog"])]
-    sent = sum((b - a) % 256 for a, b in zip(sequence, sequence[1:]))
-    received = len(sequence) - 1
-    loss = 1.0 - received / sent
-    blackout_share = 1.0 / 9.0                                  # 1 s of about 9 s is blacked out
-    assert 0.10 + blackout_share - 0.06 < loss < 0.10 + blackout_share + 0.06
+    messages = _vehicle_messages(flight["tlog"])
+    pairs = list(zip(messages, messages[1:]))
+    # The one pair that spans the blackout is the longest silence: leave it out.
+    pairs.remove(max(pairs, key=lambda pair: pair[1]._timestamp - pair[0]._timestamp))
+    sent = sum((b.get_seq() - a.get_seq()) % 256 for a, b in pairs)
+    loss = 1.0 - len(pairs) / sent
+    assert len(pairs) > 300
+    assert 0.06 < loss < 0.14
 
 
 def test_the_rejected_command_reaches_the_link_as_a_rejection(flight):
