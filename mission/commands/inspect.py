@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
 from pathlib import Path
 
 from common.errors import InputError
@@ -37,17 +39,25 @@ def run(args: argparse.Namespace) -> int:
     if args.btlog is not None and args.btlog.suffix != ".btlog":
         raise InputError("Groot2 opens only files named *.btlog", file=args.btlog, field="--btlog")
     log = open_log_dir(args.log_dir, world=args.world)
-    print(at_time(log, args.at) if args.at is not None else report(log))
+    _print(at_time(log, args.at) if args.at is not None else report(log))
     if args.plot is not None:
         from mission.inspect.plot import save_plot
         save_plot(log, args.plot)
-        print(f"wrote {args.plot}")
+        _print(f"wrote {args.plot}")
     if args.html is not None:
         from mission.inspect.html import save_html
         save_html(log, args.html)
-        print(f"wrote {args.html}")
+        _print(f"wrote {args.html}")
     if args.btlog is not None:
         from mission.inspect.btlog import save_btlog
         save_btlog(log, args.btlog)
-        print(f"wrote {args.btlog}")
+        _print(f"wrote {args.btlog}")
     return 0
+
+
+def _print(text: str) -> None:
+    """Print; a reader that stopped reading (``inspect LOG | head``) is not an error."""
+    try:
+        print(text, flush=True)
+    except BrokenPipeError:
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 (lives until exit)

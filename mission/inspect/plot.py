@@ -22,7 +22,7 @@ from mission import blackboard as bb  # noqa: E402
 from mission.inspect import episodes  # noqa: E402
 from mission.inspect.logdir import FlightLog  # noqa: E402
 
-FIGURE_SIZE_IN = (12.0, 8.0)
+FIGURE_SIZE_IN = (13.0, 10.0)
 DPI = 100
 ELLIPSE_SIGMA = 2.0
 MAX_ELLIPSES_PER_ROLE = 25     # beyond that the ellipses hide the map
@@ -68,8 +68,8 @@ def planned_paths(log: FlightLog) -> list[np.ndarray]:
 
 def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
     fig = plt.figure(figsize=FIGURE_SIZE_IN, dpi=DPI)
-    ax = fig.add_axes((0.06, 0.07, 0.56, 0.86))
-    key_ax = fig.add_axes((0.64, 0.07, 0.35, 0.86))
+    ax = fig.add_axes((0.05, 0.06, 0.58, 0.88))
+    key_ax = fig.add_axes((0.62, 0.06, 0.37, 0.88))
     key_ax.axis("off")
     world = log.world()
     roles = sorted({estimate.role for estimate in goal_estimates(log)} | _people_roles(world))
@@ -96,7 +96,7 @@ def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
     duration_s = summary.get("duration_s", log.history.times_s[-1] - log.history.times_s[0])
     ax.set_title(f"{log.name}: {summary['outcome']} after {duration_s:.0f} s", fontsize=11)
     handles, labels = ax.get_legend_handles_labels()
-    key_ax.legend(handles, labels, loc="lower left", fontsize=7.5, frameon=False)
+    key_ax.legend(handles, labels, loc="lower left", fontsize=8.5, frameon=False)
     return fig, ax
 
 
@@ -210,7 +210,7 @@ def _draw_steps(ax: plt.Axes, key_ax: plt.Axes, log: FlightLog) -> None:
         t0_s = log.history.times_s[0]
         lines += ["", "Fallbacks"]
         lines += [f"{fallback.start_s - t0_s:6.0f} s  {fallback.kind}: {_short(fallback.text)}" for fallback in fallbacks]
-    key_ax.text(0.0, 1.0, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=7.5,
+    key_ax.text(0.0, 1.0, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=8.5,
                 transform=key_ax.transAxes)
 
 
