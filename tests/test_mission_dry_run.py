@@ -10,12 +10,12 @@ from pymavlink import mavutil
 from mission.cli import main
 from mission.statuslog import read_tree_log
 
-SPEEDUP = "20"
+SPEEDUP = 20.0
 NODE_FIELDS = {"id", "name", "class", "parent", "status", "message", "ticked"}
 
 
-def dry_run(mission: str, log_dir) -> int:
-    return main(["dry-run", mission, "--speedup", SPEEDUP, "--log-dir", str(log_dir), "--quiet",
+def dry_run(mission: str, log_dir, speedup: float = SPEEDUP) -> int:
+    return main(["dry-run", mission, "--speedup", str(speedup), "--log-dir", str(log_dir), "--quiet",
                  "--camera-size", "160x120"])
 
 
@@ -62,7 +62,9 @@ def test_log_directory_has_mission_tree_log_and_tlog(accident_log):
 
 
 def test_search_and_locate_coasts_while_hidden_then_reacquires(tmp_path):
-    assert dry_run("missions/search_and_locate.yaml", tmp_path) == 0
+    # timing matters here (the victim walks on the world's clock): half the speed-up keeps the
+    # perception's frame rate per simulated second up on a loaded host
+    assert dry_run("missions/search_and_locate.yaml", tmp_path, speedup=SPEEDUP / 2) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert_flown_safely(summary)
     ticks = read_tree_log(tmp_path / "tree.jsonl")

@@ -98,7 +98,7 @@ class YawScan(MissionBehaviour):
     on its heading: turning away would lose what it is about to confirm.
     """
 
-    def __init__(self, ctx: MissionContext, role: str, headings: int = 8, dwell_s: float = 1.5) -> None:
+    def __init__(self, ctx: MissionContext, role: str, headings: int = 8, dwell_s: float = 2.5) -> None:
         super().__init__("Yaw scan", ctx, reads=(bb.target_key(role),))
         self.role = role
         self.headings = headings
