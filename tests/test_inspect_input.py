@@ -3,6 +3,7 @@ the schema, the tree and blackboard at a time, and one clear line for every kind
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 
 import py_trees
 import pytest
@@ -13,6 +14,7 @@ from mission.inspect.history import read_history
 from mission.inspect.logdir import open_log_dir
 from mission.inspect.report import at_time
 from mission.statuslog import SUMMARY, TREE_LOG, TreeLog, node_type, write_summary
+from btlog_reader import read_btlog
 from log_schema import schema_validator
 
 TICK_S = 0.1
@@ -187,3 +189,24 @@ def test_coasting_is_reported_with_its_duration_and_why_it_stopped(tmp_path, cap
     out = capsys.readouterr().out
     assert ("+1.0 s coast      Coast to last known victim goal for 3.0 s: unseen for 8.1 s: stop coasting"
             "  [3 find victim]") in out, out
+
+
+def test_without_tlog_or_world_the_map_page_and_btlog_still_come_out(tmp_path, capsys):
+    write_log(tmp_path / "log")
+    out = tmp_path / "out"
+    out.mkdir()
+    argv = ["inspect", str(tmp_path / "log"), "--plot", str(out / "map.png"), "--html", str(out / "page.html"),
+            "--btlog", str(out / "run.btlog")]
+    assert main(argv) == 0
+    assert (out / "map.png").read_bytes()[:4] == b"\x89PNG"
+    assert "data:image/png;base64," in (out / "page.html").read_text()
+    btlog = read_btlog((out / "run.btlog").read_bytes())
+    tree = ET.fromstring(btlog.xml).find("BehaviorTree")
+    # py_trees' kinds as BT.CPP's: a selector without memory is reactive, a sequence with memory is not
+    assert [(e.tag, e.get("name"), e.get("_uid")) for e in tree.iter() if e is not tree] == [
+        ("ReactiveFallback", "Root", "1"), ("Sequence", "Work", "2"), ("Success", "Check", "3"),
+        ("Counter", "Count", "4"), ("Failure", "Give up", "5")]
+    models = {model.get("ID"): model.tag for model in ET.fromstring(btlog.xml).find("TreeNodesModel")}
+    assert models == {"Counter": "Action", "Success": "Action", "Failure": "Action"}
+    # Count: RUNNING on the first tick, SUCCESS on the fourth (0.3 s later)
+    assert [(t_us, status) for t_us, uid, status in btlog.transitions if uid == 4] == [(0, 1), (300_000, 2)]
