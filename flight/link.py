@@ -55,8 +55,9 @@ class VehicleLink:
                  tlog_path: Path | None = None, link_timeout_s: float = 2.0,
                  ack_timeout_s: float = 1.0, ack_retries: int = 3,
                  stream_rate_hz: float = 10.0, mode_confirm_timeout_s: float = 3.0,
-                 on_link_lost: Callable[[], None] | None = None) -> None:
+                 on_link_lost: Callable[[], None] | None = None, signing_key: bytes | None = None) -> None:
         self.url = url
+        self.signing_key = signing_key
         self.source_system = source_system
         self.source_component = source_component
         self.link_timeout_s = link_timeout_s
@@ -85,6 +86,9 @@ class VehicleLink:
             raise LinkError(f"{self.url}: already connected")
         self._conn = open_connection(self.url, source_system=self.source_system,
                                      source_component=self.source_component, timeout_s=timeout_s)
+        if self.signing_key is not None:
+            # MAVLink 2 signing: everything sent is signed; what the vehicle sends must be too
+            self._conn.setup_signing(self.signing_key, sign_outgoing=True)
         if self._tlog_path is not None:
             self._tlog = TlogWriter(self._tlog_path)
         for target, name in ((self._read_loop, "mavlink-reader"), (self._heartbeat_loop, "mavlink-heartbeat")):

@@ -36,11 +36,14 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
     Raises :class:`flight.errors.LinkError` when the link cannot be opened or the vehicle never
     reports a position estimate.
     """
+    from common.signing import load_signing_key
     from flight.link import VehicleLink
     from flight.setpoints import PathStreamer
 
     log_dir.mkdir(parents=True, exist_ok=True)
-    link = VehicleLink(url, tlog_path=log_dir / TLOG, link_timeout_s=mission.safety.link_timeout_s)
+    key_file = mission.vehicle.signing_key_file
+    link = VehicleLink(url, tlog_path=log_dir / TLOG, link_timeout_s=mission.safety.link_timeout_s,
+                       signing_key=load_signing_key(key_file) if key_file else None)
     link.connect(timeout_s=CONNECT_TIMEOUT_S)
     ctx = MissionContext(mission)
     perception = None

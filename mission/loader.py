@@ -168,9 +168,25 @@ def _vehicle(section: _Section) -> VehicleConfig:
         connection=section.text("connection"),
         altitude_m=section.number("altitude_m", 1.5, positive=True, maximum=100.0),
         speed_mps=section.number("speed_mps", 0.3, positive=True, maximum=20.0),
+        signing_key_file=_signing_key_file(section),
     )
     section.finish()
     return config
+
+
+def _signing_key_file(section: _Section) -> Path | None:
+    """``vehicle.signing_key_file``, relative to the mission file; checked now, read at connect time."""
+    from common.signing import load_signing_key
+
+    text = section.text("signing_key_file")
+    if text is None:
+        return None
+    path = (Path(section.file).parent / text).resolve()
+    try:
+        load_signing_key(path)
+    except InputError as error:
+        raise section.error("signing_key_file", f"{path}: {error.message}") from None
+    return path
 
 
 def _safety(section: _Section, world: Any, vehicle: VehicleConfig) -> SafetyConfig:

@@ -26,6 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the simulated clock K times faster than real time (default 1)")
     parser.add_argument("--ekf-ready", type=float, default=None, metavar="S",
                         help="seconds of EKF warm-up before arming is allowed (default 42, as ArduCopter)")
+    parser.add_argument("--signing-key", metavar="FILE",
+                        help="MAVLink 2 signing key file (64 hex digits or a passphrase): sign everything "
+                             "and ignore unsigned commands, as ArduPilot does once signing is set up")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,7 +43,12 @@ def run(args: argparse.Namespace) -> int:
     if args.world:
         from sim.world import load_world
         home = load_world(args.world).home_ned
-    sitl = SitlAutopilot(listen=args.listen, speedup=args.speedup, config=config, world_home=home)
+    signing_key = None
+    if args.signing_key:
+        from common.signing import load_signing_key
+        signing_key = load_signing_key(args.signing_key, field="--signing-key")
+    sitl = SitlAutopilot(listen=args.listen, speedup=args.speedup, config=config, world_home=home,
+                         signing_key=signing_key)
     sitl.start()
     print(f"built-in SITL: connect to {sitl.connect_url} (Ctrl-C to stop)", flush=True)
     try:
