@@ -33,6 +33,7 @@ from sim.world_model import World
 # Silhouettes for visibility are sampled on at most this many rays per person.
 _SILHOUETTE_SAMPLES = 40_000
 _NEAR_M = 0.02
+_MIN_HEIGHT_M = 0.01
 _FENCE_HEIGHT_M = 1.8
 
 _FLOOR, _WALL_N, _WALL_E, _CEILING, _SKY, _SHAPE = range(6)
@@ -105,7 +106,13 @@ class Renderer:
 
     # -- pass 1: visibility ---------------------------------------------------------------
     def render(self, pose: CameraPose, t_s: float = 0.0) -> Frame:
-        origin = np.asarray(pose.position_ned, dtype=float)
+        """The frame the camera at ``pose`` sees at simulated time ``t_s``."""
+        given = pose
+        origin = np.asarray(pose.position_ned, dtype=float).copy()
+        # A landed vehicle's camera can sit a few centimetres "below" the floor plane (the
+        # mount hangs under the body origin): render it from just above the floor instead.
+        origin[2] = min(origin[2], -_MIN_HEIGHT_M)
+        pose = CameraPose(origin, pose.world_from_camera)
         rot = pose.world_from_camera.astype(np.float32)
         dx = rot[0, 0] * self._xc + rot[0, 1] * self._yc + rot[0, 2]
         dy = rot[1, 0] * self._xc + rot[1, 1] * self._yc + rot[1, 2]
@@ -136,7 +143,7 @@ class Renderer:
         zbuf[np.isinf(zbuf)] = 0.0   # the sky: no depth
         depth_m = zbuf
         people = self._person_boxes(pose, origin, primitives, winner, t_s)
-        return Frame(rgb=rgb, depth_m=depth_m, people=people, t_s=float(t_s), pose=pose)
+        return Frame(rgb=rgb, depth_m=depth_m, people=people, t_s=float(t_s), pose=given)
 
     def _arena_hits(self, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
                     dz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

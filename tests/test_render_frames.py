@@ -152,3 +152,14 @@ def test_pose_with_arbitrary_rotation_matrix():
     pose = CameraPose(np.array([5.0, 0.0, -2.0]), rot)
     frame = Renderer(world(), SMALL, seed=0).render(pose, 0.0)
     assert np.all(frame.depth_m > 0)       # indoors every ray meets floor, wall or ceiling
+
+
+def test_camera_of_a_landed_vehicle_below_the_floor_plane():
+    # The mount hangs 5 cm under the body: on the ground the camera is at down = +0.05.
+    pose = camera_pose_from_vehicle(np.zeros(3), 0.0, 0.0, 0.0, CameraMount())
+    frame = Renderer(world(people=[PERSON]), SMALL, seed=0).render(pose, 0.0)
+    assert np.all(frame.depth_m >= 0.0) and np.isfinite(frame.depth_m).all()
+    # Pitched 30° down from the floor, it sees the person's legs; the rest is above the image.
+    (box,) = frame.people
+    assert 0.1 < box.visible_fraction < 0.6 and box.box_xyxy_px[1] == 0.0
+    assert frame.pose is pose
