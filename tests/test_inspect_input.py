@@ -173,7 +173,8 @@ def synthetic_coast_log(log_dir) -> None:
         lines.append({"time_s": 10.0 + tick * TICK_S, "tick": tick, "duration_ms": 0.1, "blackboard": {},
                       "nodes": [{"id": i, "name": name, "class": cls, "type": kind, "parent": parent,
                                  "status": status, "message": message, "ticked": True}
-                                for i, ((name, cls, kind, parent), (status, message)) in enumerate(zip(nodes, statuses))]})
+                                for i, ((name, cls, kind, parent), (status, message))
+                                in enumerate(zip(nodes, statuses))]})
     log_dir.mkdir(exist_ok=True)
     (log_dir / TREE_LOG).write_text("".join(json.dumps(line) + "\n" for line in lines), encoding="utf-8")
     write_summary(log_dir / SUMMARY, {"mission": "coast", "outcome": "aborted", "plans": [], "steps": [

@@ -194,12 +194,14 @@ function drawOverlay(board) {
     if (!target || !target.goal_ned || target.state === "lost") return;
     const [x, y] = px(target.goal_ned);
     shapes.push('<circle cx="' + x + '" cy="' + y + '" r="7" fill="none" stroke="black" stroke-width="2"/>' +
-                '<text x="' + (x + 9) + '" y="' + (y - 6) + '" font-size="12">' + esc(key.slice(9) + " (" + target.state + ")") + "</text>");
+                '<text x="' + (x + 9) + '" y="' + (y - 6) + '" font-size="12">' +
+                esc(key.slice(9) + " (" + target.state + ")") + "</text>");
   });
   const ned = board["/vehicle/position_ned"];
   if (ned) {
     const [x, y] = px(ned);
-    shapes.push('<circle id="vehicle" cx="' + x + '" cy="' + y + '" r="7" fill="#ff00c8" stroke="white" stroke-width="2"/>');
+    shapes.push('<circle id="vehicle" cx="' + x + '" cy="' + y + '" r="7" fill="#ff00c8" stroke="white"' +
+                ' stroke-width="2"/>');
   }
   overlay.innerHTML = shapes.join("");
 }
@@ -221,7 +223,9 @@ document.getElementById("play").addEventListener("click", (event) => {
   if (timer) { clearInterval(timer); timer = null; event.target.textContent = "play"; return; }
   event.target.textContent = "pause";
   timer = setInterval(() => {
-    if (Number(slider.value) >= N - 1) { clearInterval(timer); timer = null; event.target.textContent = "play"; return; }
+    if (Number(slider.value) >= N - 1) {
+      clearInterval(timer); timer = null; event.target.textContent = "play"; return;
+    }
     slider.value = Number(slider.value) + 2;
     slider.dispatchEvent(new Event("input"));
   }, 40);
@@ -252,7 +256,9 @@ _PAGE = """<!DOCTYPE html>
   <span id="clock"></span>
 </div>
 <div id="top">
-  <div id="map"><img id="map-img" alt="map of the flight" src="data:image/png;base64,{png}"><svg id="overlay"></svg></div>
+  <div id="map">
+    <img id="map-img" alt="map of the flight" src="data:image/png;base64,{png}"><svg id="overlay"></svg>
+  </div>
   <pre id="board"></pre>
 </div>
 <pre id="tree"></pre>

@@ -209,7 +209,8 @@ def _draw_steps(ax: plt.Axes, key_ax: plt.Axes, log: FlightLog) -> None:
     if fallbacks:
         t0_s = log.history.times_s[0]
         lines += ["", "Fallbacks"]
-        lines += [f"{fallback.start_s - t0_s:6.0f} s  {fallback.kind}: {_short(fallback.text)}" for fallback in fallbacks]
+        lines += [f"{fallback.start_s - t0_s:6.0f} s  {fallback.kind}: {_short(fallback.text)}"
+                  for fallback in fallbacks]
     key_ax.text(0.0, 1.0, "\n".join(lines), va="top", ha="left", family="monospace", fontsize=8.5,
                 transform=key_ax.transAxes)
 

@@ -45,5 +45,6 @@ def blackboard_text(board: dict[str, Any]) -> str:
     if not board:
         return "Blackboard Data\n    (empty)"
     width = max(len(key) for key in board)
-    rows = [f"    {key:<{width}} : {json.dumps(value, separators=(', ', ': '))}" for key, value in sorted(board.items())]
+    rows = [f"    {key:<{width}} : {json.dumps(value, separators=(', ', ': '))}"
+            for key, value in sorted(board.items())]
     return "Blackboard Data\n" + "\n".join(rows)
