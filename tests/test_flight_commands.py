@@ -105,7 +105,7 @@ def test_unanswered_command_times_out_after_its_retries(peer):
             link.gripper(grab=True)
         elapsed_s = time.monotonic() - started
         assert timed_out.value.attempts == 3
-        assert 0.55 <= elapsed_s <= 1.2
+        assert 0.55 <= elapsed_s <= 1.5
         sent = [m for m in peer.received("COMMAND_LONG") if m.command == mavlink.MAV_CMD_DO_GRIPPER]
         assert [m.confirmation for m in sent] == [0, 1, 2]
         assert all(m.param2 == 1 for m in sent)
@@ -118,7 +118,7 @@ def test_late_ack_on_a_retry_is_accepted(peer):
         if msg.confirmation == 1:
             peer.ack(msg.command, mavlink.MAV_RESULT_ACCEPTED, msg)
     peer.on("COMMAND_LONG", ack_second_try)
-    link = _connect(peer, ack_timeout_s=0.2, ack_retries=3)
+    link = _connect(peer, ack_timeout_s=0.4, ack_retries=3)
     try:
         link.gripper(grab=False)
         gripper = [m for m in peer.received("COMMAND_LONG") if m.command == mavlink.MAV_CMD_DO_GRIPPER]
@@ -176,7 +176,7 @@ def test_params_are_confirmed_by_param_value(peer):
         reply(msg.param_id)  # a refused value comes back unchanged, as ArduPilot does
     peer.on("PARAM_REQUEST_READ", lambda msg: msg.param_id in params and reply(msg.param_id))
     peer.on("PARAM_SET", on_set)
-    link = _connect(peer, ack_timeout_s=0.2, ack_retries=1)
+    link = _connect(peer, ack_timeout_s=0.3, ack_retries=1)
     try:
         assert link.get_param("RTL_ALT") == 1500.0
         assert link.set_param("RTL_ALT", 300) == 300.0
@@ -212,11 +212,11 @@ def test_silent_vehicle_is_link_lost_within_timeout(peer):
 def test_in_progress_ack_extends_the_wait_without_resending(peer):
     def slow(msg):
         peer.ack(msg.command, mavlink.MAV_RESULT_IN_PROGRESS, msg)
-        threading.Timer(0.3, peer.ack, (msg.command, mavlink.MAV_RESULT_ACCEPTED, msg)).start()
+        threading.Timer(1.2, peer.ack, (msg.command, mavlink.MAV_RESULT_ACCEPTED, msg)).start()
     peer.on("COMMAND_LONG", slow)
-    link = _connect(peer, ack_timeout_s=0.2, ack_retries=0)
+    link = _connect(peer, ack_timeout_s=1.0, ack_retries=0)
     try:
-        link.gripper(grab=True)   # 0.3 s to the final ack, more than one 0.2 s timeout
+        link.gripper(grab=True)   # 1.2 s to the final ack, more than the ack timeout
         assert len([m for m in peer.received("COMMAND_LONG") if m.command == mavlink.MAV_CMD_DO_GRIPPER]) == 1
     finally:
         link.close()

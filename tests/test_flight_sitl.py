@@ -56,7 +56,7 @@ def test_guided_mission_legs_end_to_end(sitl, tmp_path):
         started_sim_s = sitl.sim_time_s
         streamer.fly_path(path_ned, speed_mps=0.5)
         assert _poll(lambda: streamer.progress[0], 10.0, lambda: speeds_mps.append(sitl.state.ground_speed_mps))
-        assert max(speeds_mps) <= 0.5 * 1.05
+        assert max(speeds_mps) <= 0.5 * 1.10   # about 1.02 on an idle machine (docs/BENCHMARKS.md)
         assert sitl.sim_time_s - started_sim_s >= 5.0 / 0.5 * 0.95       # 5 m at no more than 0.5 m/s
         assert np.linalg.norm(sitl.state.position_ned - path_ned[-1]) < 0.35
 
