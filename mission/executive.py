@@ -128,8 +128,10 @@ class Executive:
             outcome = OUTCOME_LINK_LOST
         else:
             outcome = OUTCOME_ABORTED
-        summary = self._summary(outcome, ctx.now_s() - start_s, time.monotonic() - wall_start_s, tick,
-                                writer.get(bb.SAFETY_TRIPPED))
+        reason = writer.get(bb.SAFETY_TRIPPED)
+        if outcome == OUTCOME_INTERRUPTED:
+            reason = "interrupted by a signal" if self._interrupted.is_set() else "out of mission time"
+        summary = self._summary(outcome, ctx.now_s() - start_s, time.monotonic() - wall_start_s, tick, reason)
         write_summary(self.log_dir / SUMMARY, summary)
         return summary
 
@@ -194,7 +196,8 @@ class Executive:
         summary = {
             "mission": self.ctx.mission.name,
             "outcome": outcome,
-            "reason": safety or next((s["message"] for s in steps if s["result"] == "failed"), None),
+            "reason": safety or next((e["message"] for e in self.ctx.events
+                                      if e["event"] in ("step", "preflight") and e["result"] == "failed"), None),
             "duration_s": duration_s,
             "wall_s": wall_s,
             "ticks": ticks,
@@ -203,10 +206,17 @@ class Executive:
             "plans": [e for e in self.ctx.events if e["event"] == "plan"],
             "safety_events": [e for e in self.ctx.events if e["event"] == "safety"],
             "frames_perceived": getattr(self.perception, "frames", 0),
+            "vehicle_at_end": self._vehicle_at_end(),
         }
         if self.ground_truth is not None:
             summary["closest_horizontal_approach_m"] = dict(self.ground_truth.closest_m)
         return summary
+
+    def _vehicle_at_end(self) -> dict:
+        """What the autopilot last reported: the mode it was left in, armed, where."""
+        telemetry = self.ctx.link.telemetry
+        return {"mode": telemetry.mode, "armed": bool(telemetry.armed),
+                "position_ned": [float(v) for v in telemetry.position_ned], "link_lost": bool(self.ctx.link.link_lost)}
 
     def _install_signal_handlers(self) -> Callable[[], None]:
         """SIGINT/SIGTERM end the loop at the next tick (only from the main thread)."""

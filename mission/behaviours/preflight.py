@@ -35,7 +35,8 @@ class PreflightCheck(MissionBehaviour):
             return status
         problems = self.job.result()
         if problems:
-            self.feedback_message = "refused: " + "; ".join(problems)
+            self.feedback_message = "preflight refused: " + "; ".join(problems)
+            self.ctx.record(event="preflight", result="failed", message=self.feedback_message)
             return Status.FAILURE
         self.feedback_message = "ready"
         return Status.SUCCESS

@@ -1,0 +1,76 @@
+"""The mission commands' edges: show's formats, launch's refusals, dry-run's bad input, and a
+dry run stopped by SIGINT leaving the vehicle in RTL with its logs closed."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from mission.cli import main
+
+MISSION = "missions/accident_response.yaml"
+
+
+def test_show_writes_unicode_dot_and_png(tmp_path, capsys):
+    assert main(["show", MISSION]) == 0
+    assert "Safe state" in capsys.readouterr().out
+    assert main(["show", MISSION, "--format", "dot", "--out", str(tmp_path / "tree.dot")]) == 0
+    dot = (tmp_path / "tree.dot").read_text()
+    assert dot.startswith("digraph") and '"Inside geofence"' in dot
+    assert main(["show", MISSION, "--format", "png", "--out", str(tmp_path / "tree.png")]) == 0
+    assert (tmp_path / "tree.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_show_svg_or_png_without_out_is_bad_input(capsys):
+    assert main(["show", MISSION, "--format", "svg"]) == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_launch_refuses_without_connection_or_camera(tmp_path, capsys):
+    assert main(["launch", MISSION, "--camera", str(tmp_path)]) == 2
+    assert "explicit vehicle connection" in capsys.readouterr().err
+    assert main(["launch", MISSION, "--connect", "udpin:127.0.0.1:14550"]) == 2
+    assert "explicit camera" in capsys.readouterr().err
+
+
+def test_dry_run_rejects_a_bad_speedup(capsys):
+    assert main(["dry-run", MISSION, "--speedup", "0"]) == 2
+    assert "--speedup" in capsys.readouterr().err
+
+
+def test_sigint_brings_the_vehicle_to_rtl_and_closes_the_logs(tmp_path):
+    process = subprocess.Popen(
+        [sys.executable, "-m", "mission.cli", "dry-run", MISSION, "--speedup", "20", "--quiet",
+         "--camera-size", "160x120", "--log-dir", str(tmp_path)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(Path.cwd())})
+    tree_log = tmp_path / "tree.jsonl"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not _running(tree_log, "Fly to hospital"):
+        time.sleep(0.1)  # wait until the vehicle is flying the mission
+    process.send_signal(signal.SIGINT)
+    assert process.wait(timeout=60) == 1
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcome"] == "interrupted" and summary["reason"] == "interrupted by a signal"
+    assert summary["vehicle_at_end"]["mode"] == "RTL"
+    lines = tree_log.read_text().splitlines()
+    json.loads(lines[-1])  # the last line is whole: the log was closed, not cut
+
+
+def _running(tree_log: Path, name: str) -> bool:
+    """Whether the last whole line of the tree log has ``name`` RUNNING."""
+    if not tree_log.exists():
+        return False
+    with open(tree_log, "rb") as file:
+        file.seek(max(0, tree_log.stat().st_size - 40000))
+        lines = file.read().decode("utf-8", "replace").splitlines()
+    for line in reversed(lines[1:]):
+        try:
+            tick = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # the line being written
+        return any(n["name"] == name and n["status"] == "RUNNING" for n in tick["nodes"])
+    return False
