@@ -219,7 +219,10 @@ def _world_samples(args: tuple[DatasetConfig, str, int]) -> list[dict]:
     config, split, world_index = args
     split_seed = list(SPLITS).index(split)
     rng = np.random.default_rng([config.seed, split_seed, world_index])
-    world = random_world(rng, FAMILIES[world_index % len(FAMILIES)])
+    try:
+        world = random_world(rng, FAMILIES[world_index % len(FAMILIES)])
+    except RuntimeError:
+        return []  # the generator found no room for this layout: the next world will do
     intrinsics = CameraIntrinsics.d455().scaled(config.render_width, config.render_height)
     renderer = Renderer(world, intrinsics=intrinsics, seed=int(rng.integers(2**31)))
     samples, grid_cache = [], {}
