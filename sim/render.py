@@ -123,10 +123,11 @@ class Renderer:
         primitives.sort(key=lambda p: float(np.linalg.norm(p.centre_ned - origin))
                         if p.owner < 0 else float(np.linalg.norm(p.corners_ned.mean(0) - origin)))
         winner = np.full(zbuf.shape, -1, dtype=np.int16)
-        rects: list[tuple[int, int, int, int] | None] = []
+        extents = self._screen_rects(np.stack([p.corners_ned for p in primitives]), pose) \
+            if primitives else np.zeros((0, 4), dtype=np.int64)
+        rects = [self._clipped(extent) for extent in extents]
         for index, prim in enumerate(primitives):
-            rect = self._screen_rect(prim.corners_ned, pose, clip=True)
-            rects.append(rect)
+            rect = rects[index]
             if rect is None:
                 continue
             r0, r1, c0, c1 = rect
@@ -142,7 +143,7 @@ class Renderer:
         rgb = self._shade(pose, origin, dx, dy, dz, zbuf, surface, winner, primitives, rects, t_s)
         zbuf[np.isinf(zbuf)] = 0.0   # the sky: no depth
         depth_m = zbuf
-        people = self._person_boxes(pose, origin, primitives, winner, t_s)
+        people = self._person_boxes(pose, origin, primitives, extents, winner, t_s)
         return Frame(rgb=rgb, depth_m=depth_m, people=people, t_s=float(t_s), pose=given)
 
     def _arena_hits(self, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
@@ -191,37 +192,47 @@ class Renderer:
             parts += person_primitives(person, state, self._colours[index], index)
         return parts
 
-    def _screen_rect(self, corners_ned: np.ndarray, pose: CameraPose, clip: bool,
-                     ) -> tuple[int, int, int, int] | None:
-        """Pixel rows/columns (r0, r1, c0, c1) a bounding box covers; None when out of view.
+    def _screen_rects(self, corners_ned: np.ndarray, pose: CameraPose) -> np.ndarray:
+        """Pixel rectangles (N×4: r0, r1, c0, c1) that bounding boxes (N×8×3) project to.
 
-        A box reaching behind the camera is cut at the near plane first (where its edges
-        cross it), so a tall pillar beside the camera still gets a tight rectangle. With
-        ``clip=False`` the rectangle may reach past the image (at most one image size beyond
-        each side), for measuring how much of a body lies outside it.
+        The rectangles are not clipped to the image (but reach at most one image size past
+        each side), so a body's share outside the image can be measured; an empty rectangle
+        (r1 <= r0) means out of view. A box reaching behind the camera is cut at the near plane
+        first (where its edges cross it), so a tall pillar beside the camera still gets a
+        tight rectangle.
         """
         k = self.intrinsics
-        cam = pose.world_to_camera(corners_ned)
-        z = cam[:, 2]
+        cam = (corners_ned - pose.position_ned) @ pose.world_from_camera
+        z = cam[..., 2]
         front = z > _NEAR_M
-        if not front.any():
-            return None
-        if not front.all():
+        rects = np.zeros((len(cam), 4), dtype=np.int64)
+        limits = np.array([-k.height, 2 * k.height, -k.width, 2 * k.width])
+        whole = front.all(axis=1)
+        if whole.any():
+            u = k.fx * cam[whole, :, 0] / z[whole] + k.cx
+            v = k.fy * cam[whole, :, 1] / z[whole] + k.cy
+            rects[whole] = np.stack([np.floor(v.min(axis=1)), np.ceil(v.max(axis=1)),
+                                     np.floor(u.min(axis=1)), np.ceil(u.max(axis=1))], axis=1)
+        for index in np.flatnonzero(front.any(axis=1) & ~whole):
+            box, ahead = cam[index], front[index]
             a, b = _BOX_EDGES[:, 0], _BOX_EDGES[:, 1]
-            crossing = front[a] != front[b]
+            crossing = ahead[a] != ahead[b]
             a, b = a[crossing], b[crossing]
-            frac = (_NEAR_M - z[a]) / (z[b] - z[a])
-            cam = np.vstack([cam[front], cam[a] + frac[:, None] * (cam[b] - cam[a])])
-        u = k.fx * cam[:, 0] / cam[:, 2] + k.cx
-        v = k.fy * cam[:, 1] / cam[:, 2] + k.cy
-        lo_u, hi_u = max(-k.width, np.floor(u.min())), min(2 * k.width, np.ceil(u.max()))
-        lo_v, hi_v = max(-k.height, np.floor(v.min())), min(2 * k.height, np.ceil(v.max()))
-        if clip:
-            lo_u, hi_u = max(lo_u, 0), min(hi_u, k.width)
-            lo_v, hi_v = max(lo_v, 0), min(hi_v, k.height)
-        if hi_u <= lo_u or hi_v <= lo_v:
-            return None
-        return int(lo_v), int(hi_v), int(lo_u), int(hi_u)
+            frac = (_NEAR_M - box[a, 2]) / (box[b, 2] - box[a, 2])
+            points = np.vstack([box[ahead], box[a] + frac[:, None] * (box[b] - box[a])])
+            u = k.fx * points[:, 0] / points[:, 2] + k.cx
+            v = k.fy * points[:, 1] / points[:, 2] + k.cy
+            rects[index] = (np.floor(v.min()), np.ceil(v.max()), np.floor(u.min()),
+                            np.ceil(u.max()))
+        rects[~front.any(axis=1)] = 0
+        return np.clip(rects, limits[[0, 0, 2, 2]], limits[[1, 1, 3, 3]])
+
+    def _clipped(self, rect: np.ndarray) -> tuple[int, int, int, int] | None:
+        """A rectangle cut to the image, or None when nothing of it is inside."""
+        k = self.intrinsics
+        r0, r1 = max(int(rect[0]), 0), min(int(rect[1]), k.height)
+        c0, c1 = max(int(rect[2]), 0), min(int(rect[3]), k.width)
+        return (r0, r1, c0, c1) if r1 > r0 and c1 > c0 else None
 
     # -- pass 2: shading --------------------------------------------------------------------
     def _shade(self, pose: CameraPose, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray,
@@ -303,7 +314,7 @@ class Renderer:
             lo, hi = self._person_shadows.bounds(feet_ne, tip_ne)
             corners = np.array([[n, e, 0.0] for n in (lo[0], hi[0]) for e in (lo[1], hi[1])
                                 for _ in range(2)])
-            rect = self._screen_rect(corners, pose, clip=True)
+            rect = self._clipped(self._screen_rects(corners[None], pose)[0])
             if rect is None:
                 continue
             r0, r1, c0, c1 = rect
@@ -355,19 +366,20 @@ class Renderer:
 
     # -- ground truth ---------------------------------------------------------------------
     def _person_boxes(self, pose: CameraPose, origin: np.ndarray, primitives: list[Primitive],
-                      winner: np.ndarray, t_s: float) -> list[PersonBox]:
+                      extents: np.ndarray, winner: np.ndarray, t_s: float) -> list[PersonBox]:
         k = self.intrinsics
         owner_of = np.array([p.owner for p in primitives] + [-1], dtype=np.int32)
         owner_px = owner_of[winner]  # winner -1 indexes the trailing -1
         boxes: list[PersonBox] = []
         for index, person in enumerate(self.world.people):
-            parts = [p for p in primitives if p.owner == index]
-            part_rects = [r for r in (self._screen_rect(p.corners_ned, pose, clip=False)
-                                      for p in parts) if r is not None]
-            if not part_rects:
+            mine = [i for i, p in enumerate(primitives) if p.owner == index]
+            parts = [primitives[i] for i in mine]
+            seen_rects = extents[mine][(extents[mine, 1] > extents[mine, 0])
+                                       & (extents[mine, 3] > extents[mine, 2])]
+            if not len(seen_rects):
                 continue
-            r0, c0 = (min(r[i] for r in part_rects) for i in (0, 2))
-            r1, c1 = (max(r[i] for r in part_rects) for i in (1, 3))
+            r0, c0 = int(seen_rects[:, 0].min()), int(seen_rects[:, 2].min())
+            r1, c1 = int(seen_rects[:, 1].max()), int(seen_rects[:, 3].max())
             stride = max(1, int(np.ceil(np.sqrt((r1 - r0) * (c1 - c0) / _SILHOUETTE_SAMPLES))))
             rows = np.arange(r0, r1, stride)
             cols = np.arange(c0, c1, stride)
