@@ -25,6 +25,8 @@ POSITION_OK = "/vehicle/position_ok"
 
 VEHICLE_KEYS = (TIME_S, POSITION_NED, VELOCITY_NED, YAW_RAD, BATTERY_PCT, MODE, ARMED, LINK_OK, POSITION_OK)
 
+DETECTIONS = "/perception/detections"      # people detected in the latest frame (above the confidence)
+
 # Written by behaviours.
 LOOK_FOR = "/perception/look_for"          # {"role": str, "near_ne": [n, e]} or None
 SAFETY_TRIPPED = "/safety/tripped"         # None, or why a guard preempted the mission

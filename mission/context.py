@@ -61,7 +61,6 @@ class Frame:
     depth_m: np.ndarray | None
     pose: Any                      # perception.camera.CameraPose
     time_s: float
-    target_px: dict[str, np.ndarray] = field(default_factory=dict)  # role -> detection box bottom centre
 
 
 @dataclass
@@ -70,7 +69,6 @@ class MissionContext:
     link: Any = None               # flight.link.VehicleLink
     streamer: Any = None           # flight.setpoints.PathStreamer
     planner: Any = None            # planner.api.Planner
-    intrinsics: Any = None         # perception.camera.CameraIntrinsics of the frames
     clock: MissionClock | None = None
     latest_frame: Frame | None = None
     workers: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(

@@ -79,7 +79,7 @@ class Executive:
         py_trees.blackboard.Blackboard.clear()
         ctx.clock = ctx.clock or MissionClock(ctx.link.vehicle_time_s)
         writer = py_trees.blackboard.Client(name="Executive")
-        for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED):
+        for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED, bb.DETECTIONS):
             writer.register_key(key=key, access=Access.WRITE)
         writer.set(bb.SAFETY_TRIPPED, None)
         writer.set(bb.LOOK_FOR, None)
@@ -167,6 +167,7 @@ class Executive:
         if result is None:
             return
         self.ctx.latest_frame = result.frame
+        writer.set(bb.DETECTIONS, result.detections)
         for role, target in result.targets.items():
             key = bb.target_key(role)
             if not writer.is_registered(key=key):

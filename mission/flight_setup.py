@@ -51,7 +51,6 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
         link.wait_position_estimate(timeout_s=POSITION_TIMEOUT_S)
         ctx.link = link
         ctx.streamer = PathStreamer(link)
-        ctx.intrinsics = intrinsics
         ctx.planner = ApproachPlanner(mission.planner.kind, intrinsics, sampling_steps=mission.planner.sampling_steps)
         perception = PerceptionLoop(capture, make_detector(mission, seed), intrinsics,
                                     confidence_min=mission.perception.confidence_min,

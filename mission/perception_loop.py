@@ -65,6 +65,7 @@ class PerceptionLoop:
         self.trackers: dict[str, GoalTracker] = {}
         self.last_seen_s: dict[str, float] = {}
         self.confirmations: dict[str, int] = {}    # role -> frames that agreed since the track started
+        self.detections_ne: dict[str, tuple[float, list[float]]] = {}  # role -> (time, goal) the filter last took
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
         self._future: Future | None = None
         self.frames = 0
@@ -116,10 +117,10 @@ class PerceptionLoop:
         if result == "started":
             self.confirmations[role] = 0
         if result in ("started", "accepted"):
+            self.detections_ne[role] = (frame.time_s, [float(v) for v in estimate.goal_ne])
             self.confirmations[role] = self.confirmations.get(role, 0) + 1
             if self.confirmations[role] >= CONFIRM_FRAMES:
                 self.last_seen_s[role] = frame.time_s
-            frame.target_px[role] = estimate.goal_px
 
     def _target_state(self, role: str, t_s: float) -> dict:
         """The track as of the frame just processed (the goal is the filter's estimate).
@@ -133,5 +134,8 @@ class PerceptionLoop:
             return {"state": "tentative", "goal_ned": None, "last_seen_s": self.last_seen_s.get(role)}
         if role not in self.last_seen_s:
             return {"state": "unseen", "goal_ned": None, "last_seen_s": None}
+        detected = self.detections_ne.get(role)
         return {"state": state, "goal_ned": [*tracker.position_ne.tolist(), 0.0],
-                "last_seen_s": self.last_seen_s[role], "covariance_ne": tracker.covariance_ne.tolist()}
+                "last_seen_s": self.last_seen_s[role], "covariance_ne": tracker.covariance_ne.tolist(),
+                # this frame's detection (the measurement the filter took), for the log's map
+                "detected_ne": detected[1] if detected is not None and detected[0] == t_s else None}
