@@ -24,7 +24,8 @@ SPEEDUPS = (1.0, 5.0, 20.0, 50.0, 100.0)
 
 
 def measure(speedup: float, sim_seconds: float) -> tuple[float, float]:
-    sitl, client = start_sitl(speedup=speedup, ekf_ready_s=1.0)
+    # DISARM_DELAY 0: at 100x the 10 s auto-disarm is 0.1 wall s, shorter than arm-to-takeoff here.
+    sitl, client = start_sitl(speedup=speedup, ekf_ready_s=1.0, params={"DISARM_DELAY": 0})
     try:
         hover(sitl, client, 1.5)
         wall0, cpu0, sim0 = time.monotonic(), time.process_time(), sitl.sim_time_s

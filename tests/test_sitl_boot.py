@@ -93,3 +93,14 @@ def test_parameters_read_and_write_with_arducopter_names(sitl_and_client):
     names = {m.param_id for m in client.received("PARAM_VALUE", since)}
     assert {"GUID_TIMEOUT", "FS_GCS_ENABLE", "GRIP_ENABLE", "SERVO8_FUNCTION", "BATT_LOW_VOLT",
             "FENCE_ALT_MAX", "LAND_SPEED"} <= names
+
+
+def test_armed_on_the_ground_without_takeoff_disarms_after_disarm_delay(sitl_and_client):
+    sitl, client = sitl_and_client
+    wait_sim(sitl, lambda s: s.position_ok, 15.0, "position estimate")
+    assert client.set_mode(GUIDED) == mavlink.MAV_RESULT_ACCEPTED
+    assert client.arm() == mavlink.MAV_RESULT_ACCEPTED
+    armed_s = next(t_s for t_s, _, text in sitl.statustexts if text == "Arming motors")
+    wait_sim(sitl, lambda s: not s.armed, 15.0, "auto-disarm")
+    disarmed_s = next(t_s for t_s, _, text in sitl.statustexts if text == "Disarming motors")
+    assert abs(disarmed_s - armed_s - 10.0) < 0.1   # DISARM_DELAY 10 s

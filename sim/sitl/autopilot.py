@@ -26,6 +26,7 @@ from sim.sitl.config import SitlConfig
 from sim.sitl.faults import SitlFaults
 from sim.sitl.inbound import COMPONENT_ID, SYSTEM_ID, InboundHandler
 from sim.sitl.params import ParamStore
+from sim.sitl.signing import enable_signing
 from sim.sitl.state import VehicleState
 from sim.sitl.streams import MESSAGE_IDS, StreamScheduler
 from sim.sitl.telemetry import TelemetryBuilder
@@ -66,7 +67,7 @@ class SitlAutopilot:
     def __init__(self, listen: str = "tcpin:127.0.0.1:5760", speedup: float = 1.0,
                  config: SitlConfig | None = None,
                  world_home: Sequence[float] | np.ndarray | None = None,
-                 faults: SitlFaults | None = None) -> None:
+                 faults: SitlFaults | None = None, signing_key: bytes | None = None) -> None:
         if not (speedup > 0 and math.isfinite(speedup)):
             raise InputError(f"speedup must be a positive number, got {speedup}", field="speedup")
         self.config = copy.deepcopy(config) if config is not None else SitlConfig()
@@ -83,6 +84,8 @@ class SitlAutopilot:
         self._transport: Transport | None = None
         self.mav = mavlink.MAVLink(_PacketWriter(self), srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
         self.mav.robust_parsing = True
+        if signing_key is not None:
+            enable_signing(self.mav, signing_key)
         self.commands = CommandHandler(self)
         self._inbound = InboundHandler(self)
         self._thread: threading.Thread | None = None
@@ -96,7 +99,7 @@ class SitlAutopilot:
         self.telemetry = TelemetryBuilder(self.mav, self.vehicle, self.config)
         self.streams = StreamScheduler(self.config.stream_rate_hz)
         self._home_version_sent = -1
-        self._publish_state()
+        self.publish_state()
 
     # -- public API ----------------------------------------------------------------------------
     def start(self) -> "SitlAutopilot":
@@ -185,21 +188,23 @@ class SitlAutopilot:
                     # even when one batch covers many steps.
                     self._send_due()
                     next_check_s = vehicle.now_s + SCHEDULE_TICK_S
-            self._publish_state()
+            self.publish_state()
             if self._transport is not None:
                 self._transport.wait(LOOP_WAIT_S)
 
     def _send_due(self) -> None:
         now = self.vehicle.now_s
-        for name in self.streams.due(now):
-            msg = self.telemetry.build(name)
-            if msg is not None:
-                self.send(msg)
-        if self.vehicle.home_version != self._home_version_sent and self.vehicle.boot.status.origin_set:
+        due = [msg for msg in map(self.telemetry.build, self.streams.due(now)) if msg is not None]
+        home_moved = (self.vehicle.home_version != self._home_version_sent
+                      and self.vehicle.boot.status.origin_set)
+        if home_moved:
             # ArduPilot sends HOME_POSITION and GPS_GLOBAL_ORIGIN when they are (re)set, not streamed.
             self._home_version_sent = self.vehicle.home_version
-            for name in ("GPS_GLOBAL_ORIGIN", "HOME_POSITION"):
-                self.send(self.telemetry.build(name))
+            due += [self.telemetry.build("GPS_GLOBAL_ORIGIN"), self.telemetry.build("HOME_POSITION")]
+        if due:
+            self.publish_state()
+        for msg in due:
+            self.send(msg)
 
     def send(self, msg: Any) -> None:
         try:
@@ -216,7 +221,12 @@ class SitlAutopilot:
         else:
             self.send(msg)
 
-    def _publish_state(self) -> None:
+    def publish_state(self) -> None:
+        """Refresh ``state``.
+
+        Called before telemetry and acks go out, so ``state`` is never older than what a client
+        has been told.
+        """
         v, body = self.vehicle, self.vehicle.body
         roll, pitch = body.attitude(math.radians(self.params["ANGLE_MAX"] / 100.0))
         self._state = VehicleState(

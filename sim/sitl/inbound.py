@@ -45,6 +45,7 @@ class InboundHandler:
     def _run_command(self, msg: Any, command: int, params: list[float]) -> None:
         with self._ap.statustexts_held() as explanations:
             result = self._ap.commands.handle(command, params)
+        self._ap.publish_state()
         self._ack(msg, command, result)
         for text in explanations:
             self._ap.send(text)
@@ -71,6 +72,7 @@ class InboundHandler:
         with self._ap.statustexts_held() as explanations:
             ok = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED) and \
                 self._ap.vehicle.set_mode(msg.custom_mode)
+        self._ap.publish_state()
         # ArduPilot acks SET_MODE with the message id in the command field.
         self._ack(msg, mavlink.MAVLINK_MSG_ID_SET_MODE,
                   mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_FAILED)
