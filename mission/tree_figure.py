@@ -6,6 +6,7 @@ in their own colours, leaves are ellipses.
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -18,6 +19,7 @@ from py_trees.decorators import Decorator  # noqa: E402
 
 _COLOURS = {Selector: "#00ffff", Sequence: "#ff9900", Parallel: "#ffd700", Decorator: "#dddddd"}
 _LEAF_COLOUR = "#cccccc"
+LABEL_WIDTH_CHARS = 16
 
 
 def _colour(node: Behaviour) -> str:
@@ -57,7 +59,7 @@ def draw_tree(root: Behaviour, out: Path, fmt: str) -> None:
             ax.plot([x, cx], [-d, -cd], color="#555555", linewidth=0.8, zorder=1)
     for x, d, node in positions.values():
         shape = "round,pad=0.3" if not node.children else "square,pad=0.3"
-        ax.text(x, -d, node.name.replace(" ", "\n", 2) if len(node.name) > 18 else node.name,
+        ax.text(x, -d, textwrap.fill(node.name, LABEL_WIDTH_CHARS),
                 ha="center", va="center", fontsize=7, zorder=2,
                 bbox={"boxstyle": shape, "facecolor": _colour(node), "edgecolor": "#333333"})
     ax.set_xlim(-1, leaves)
