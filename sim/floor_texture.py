@@ -90,21 +90,25 @@ class FloorTexture:
 
     def draw(self, out: np.ndarray, on_floor: np.ndarray, footprint_m: np.ndarray,
              intrinsics: CameraIntrinsics, pose: CameraPose) -> None:
-        """Write the lit floor into ``out`` (H×W×3) where ``on_floor``; ``footprint_m`` is the
-        width of each pixel on the floor."""
-        level = np.searchsorted(self._thresholds, footprint_m).astype(np.int8)
-        level[~on_floor] = -1
-        # Which levels each row uses, from per-row extremes (cheaper than a mask per level).
-        highest = level.max(axis=1)
-        lowest = np.where(on_floor, level, np.int8(127)).min(axis=1)
+        """Write the lit floor into the rows of ``out`` (H×W×3) that show floor.
+
+        ``footprint_m`` is the width of each pixel on the floor. A row takes the level of its
+        finest floor pixel (a row's footprints differ little), so a band of rows is one warp
+        and one copy. Pixels of those rows that are not floor get floor colour too: the
+        renderer paints them over with what they really show.
+        """
+        finest = np.where(on_floor, footprint_m, np.inf).min(axis=1)
+        has_floor = np.isfinite(finest)
+        level = np.searchsorted(self._thresholds, np.where(has_floor, finest, 0.0))
+        level[~has_floor] = -1
         width = out.shape[1]
-        for k in range(len(self._levels)):
-            rows = np.flatnonzero((lowest <= k) & (highest >= k))
-            if not len(rows):
+        # Bands of consecutive rows with one level.
+        edges = np.flatnonzero(np.diff(level)) + 1
+        for r0, r1 in zip(np.concatenate([[0], edges]), np.concatenate([edges, [len(level)]])):
+            k = int(level[r0])
+            if k < 0:
                 continue
-            r0, r1 = int(rows[0]), int(rows[-1]) + 1
-            warp = self._pixel_to_texel(k, intrinsics, pose, r0)
-            band = cv2.warpPerspective(self._levels[k], warp, (width, r1 - r0),
-                                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
-                                       borderMode=cv2.BORDER_REPLICATE)
-            np.copyto(out[r0:r1], band, where=(level[r0:r1] == k)[:, :, None])
+            warp = self._pixel_to_texel(k, intrinsics, pose, int(r0))
+            cv2.warpPerspective(self._levels[k], warp, (width, int(r1 - r0)), dst=out[r0:r1],
+                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                borderMode=cv2.BORDER_REPLICATE)
