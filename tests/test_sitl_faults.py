@@ -31,7 +31,8 @@ def test_position_drift_moves_the_truth_while_the_estimate_stays_on_target():
         sitl.faults.position_drift_ned_mps = (0.1, 0.0, 0.0)
         t0_s = sitl.sim_time_s
         state = wait_sim(sitl, lambda s: s.sim_time_s > t0_s + 10.0, 15.0, "10 s of drift")
-        assert abs((state.estimated_position_ned - state.position_ned)[0] - 1.0) < 0.05
+        drift_m = (state.estimated_position_ned - state.position_ned)[0]
+        assert abs(drift_m - 0.1 * (state.sim_time_s - t0_s)) < 0.05   # 0.1 m/s since it was set
         assert start_ned[0] - state.position_ned[0] > 0.8          # the real vehicle went south
         lpn = client.wait_message("LOCAL_POSITION_NED", since=client.count())
         assert abs(lpn.x - start_ned[0]) < 0.1                    # the autopilot thinks it is still there
