@@ -110,18 +110,17 @@ def test_dropped_packets_and_blackouts_are_simulated():
     sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
     try:
         wait_sim(sitl, lambda s: s.sim_time_s > 2.0, 5.0, "boot")
-        now_s = sitl.sim_time_s
-        sitl.faults.blackouts_s.append((now_s, now_s + 4.0))
-        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 1.0, 2.0, "blackout started")
-        since = client.count()
-        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 3.5, 5.0, "inside the blackout")
-        assert client.count() == since
-        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 4.5, 5.0, "after")
+        start_s = sitl.sim_time_s + 1.0
+        sitl.faults.blackouts_s.append((start_s, start_s + 3.0))
+        wait_sim(sitl, lambda s: s.sim_time_s > start_s + 4.0, 10.0, "after the blackout")
+        stamped_s = [m.time_boot_ms / 1000.0 for m in client.received("ATTITUDE")]
+        assert not [t for t in stamped_s if start_s + 0.01 < t < start_s + 2.99]
+        assert [t for t in stamped_s if t > start_s + 3.0], "telemetry resumes"
         sitl.faults.drop_outgoing = 0.5
-        since = client.count()
-        wait_sim(sitl, lambda s: s.sim_time_s > now_s + 9.5, 10.0, "5 s at 50 % loss")
-        attitudes = len(client.received("ATTITUDE", since))
-        assert 4 <= attitudes <= 16    # 20 sent, about half lost
+        lossy_s = sitl.sim_time_s + 0.5
+        wait_sim(sitl, lambda s: s.sim_time_s > lossy_s + 6.0, 10.0, "6 s at 50 % loss")
+        attitudes = [m for m in client.received("ATTITUDE") if lossy_s <= m.time_boot_ms / 1000.0 < lossy_s + 5.0]
+        assert 4 <= len(attitudes) <= 16    # 20 sent, about half lost
     finally:
         client.close()
         sitl.stop()
