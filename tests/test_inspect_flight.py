@@ -29,6 +29,7 @@ from mission.cli import main
 from mission.dryrun import dry_run
 from mission.inspect.html import map_png, page_data, render_page
 from mission.inspect.logdir import open_log_dir
+from mission.inspect.plot import goal_estimates, planned_paths
 from mission.inspect.treetext import tree_at
 from mission.loader import load_mission
 from mission.statuslog import SUMMARY, TREE_LOG
@@ -131,7 +132,8 @@ def test_at_shows_the_tree_and_blackboard_of_the_log_line_at_that_time(flown, ca
             assert shown + (f" -- {node['message']}" if node["message"] else "") in out, shown
     position = next(l["blackboard"]["/vehicle/position_ned"] for l in reversed(lines[:at + 1])
                     if "/vehicle/position_ned" in l["blackboard"])
-    assert f"/vehicle/position_ned : {json.dumps(position, separators=(', ', ': '))}" in out
+    assert re.search(r"^    /vehicle/position_ned +: " + re.escape(json.dumps(position, separators=(", ", ": "))) + "$",
+                     out, re.M), out
 
 
 def test_plot_is_a_map_of_the_flight(flown, tmp_path, capsys):
@@ -142,6 +144,11 @@ def test_plot_is_a_map_of_the_flight(flown, tmp_path, capsys):
     assert pixels.shape[0] >= 600 and pixels.std() > 0.05
     # the flown track is black: plenty of near-black pixels inside the map
     assert (pixels.max(axis=2) < 0.15).sum() > 500
+    log = open_log_dir(flown)
+    assert len(planned_paths(log)) == len(json.loads((flown / SUMMARY).read_text())["plans"])
+    estimates = goal_estimates(log)
+    if any(estimate.state == "tracking" for estimate in estimates):
+        assert any(estimate.detected_ne is not None for estimate in estimates)
 
 
 def test_html_page_is_self_contained_small_and_rebuilds_every_tick(flown, tmp_path, capsys):

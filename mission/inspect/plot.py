@@ -39,24 +39,22 @@ class GoalEstimate:
     goal_ne: np.ndarray
     covariance_ne: np.ndarray | None
     state: str
-    detected: bool             # the estimate followed a fresh detection
+    detected_ne: np.ndarray | None   # the detection the filter took in this frame, if any
 
 
 def goal_estimates(log: FlightLog) -> list[GoalEstimate]:
-    """Each posted target state with a goal; ``detected`` where its ``last_seen_s`` moved on."""
+    """Each posted target state with a goal, and the detection behind it where there was one."""
     estimates: list[GoalEstimate] = []
     for key in sorted({key for _, changed in log.history.board for key in changed if key.startswith("/targets/")}):
         role = key.rsplit("/", 1)[1]
-        last_seen_s = None
         for time_s, target in log.history.key_changes(key):
             if not isinstance(target, dict) or target.get("goal_ned") is None:
                 continue
-            covariance = target.get("covariance_ne")
-            detected = target.get("last_seen_s") is not None and target.get("last_seen_s") != last_seen_s
-            last_seen_s = target.get("last_seen_s")
+            covariance, detected = target.get("covariance_ne"), target.get("detected_ne")
             estimates.append(GoalEstimate(role, time_s, np.asarray(target["goal_ned"][:2], dtype=float),
                                           None if covariance is None else np.asarray(covariance, dtype=float),
-                                          str(target.get("state", "")), detected))
+                                          str(target.get("state", "")),
+                                          None if detected is None else np.asarray(detected, dtype=float)))
     return estimates
 
 
@@ -171,7 +169,7 @@ def _draw_goals(ax: plt.Axes, estimates: list[GoalEstimate], colours: dict[str, 
         goals_ne = np.array([estimate.goal_ne for estimate in mine])
         ax.plot(goals_ne[:, 1], goals_ne[:, 0], ".", ms=3, color=colour, alpha=0.7, zorder=6,
                 label=f"{role} goal estimates")
-        seen = np.array([estimate.goal_ne for estimate in mine if estimate.detected]).reshape(-1, 2)
+        seen = np.array([e.detected_ne for e in mine if e.detected_ne is not None]).reshape(-1, 2)
         ax.plot(seen[:, 1], seen[:, 0], "x", ms=5, mew=1.0, color=colour, zorder=6,
                 label=f"{role} detections")
         # a lost track's covariance grows without bound: only live tracks get an ellipse
