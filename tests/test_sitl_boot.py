@@ -52,8 +52,11 @@ def test_arming_is_refused_until_the_position_estimate_is_ready(sitl_and_client)
 def test_boot_statustexts_follow_the_arducopter_sequence(sitl_and_client):
     sitl, client = sitl_and_client
     client.wait_for(lambda: "EKF3 IMU0 is using GPS" in [t for _, t in client.statustexts()], 2.0, "using GPS")
-    texts = [t for _, t in client.statustexts()]
-    assert texts.index("EKF3 IMU0 origin set") < texts.index("EKF3 IMU0 is using GPS")
+    timeline = {text: t_s for t_s, _, text in sitl.statustexts}   # the SITL's own log, from boot
+    # The reference's order and (scaled to ekf_ready_s = 10 s) its times: 9.7, 19.9, 41.5 of 41.5 s.
+    assert timeline["GPS 1: detected u-blox"] < timeline["EKF3 IMU0 origin set"] < timeline["EKF3 IMU0 is using GPS"]
+    assert abs(timeline["EKF3 IMU0 origin set"] - 19.93 / 41.53 * 10.0) < 0.05
+    assert abs(timeline["EKF3 IMU0 is using GPS"] - 10.0) < 0.05
 
 
 def test_mode_change_is_acked_and_shown_in_the_next_heartbeat(sitl_and_client):
