@@ -21,12 +21,15 @@ import numpy as np  # noqa: E402
 from mission import blackboard as bb  # noqa: E402
 from mission.inspect import episodes  # noqa: E402
 from mission.inspect.logdir import FlightLog  # noqa: E402
+from mission.inspect.report import standoff_from_mission  # noqa: E402
 
 FIGURE_SIZE_IN = (13.0, 10.0)
 DPI = 100
 ELLIPSE_SIGMA = 2.0
 MAX_ELLIPSES_PER_ROLE = 25     # beyond that the ellipses hide the map
 LIVE_TRACK_STATES = ("tracking", "coasting")
+MAX_CLOSE_UPS = 2
+CLOSE_UP_HALF_M = 2.0
 MAP_MARGIN_M = 1.0
 ROLE_COLOURS = ("tab:blue", "tab:red", "tab:purple", "tab:olive", "tab:cyan")
 _RESULT_COLOURS = {"succeeded": "tab:green", "failed": "tab:red", "preempted": "tab:orange", "running": "grey"}
@@ -72,19 +75,10 @@ def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
     world = log.world()
     roles = sorted({estimate.role for estimate in goal_estimates(log)} | _people_roles(world))
     colours = {role: ROLE_COLOURS[i % len(ROLE_COLOURS)] for i, role in enumerate(roles)}
-    if world is not None:
-        _draw_world(ax, world, colours)
-
-    for i, path_ned in enumerate(planned_paths(log)):
-        ax.plot(path_ned[:, 1], path_ned[:, 0], color="tab:cyan", lw=0.8, alpha=0.6, zorder=3,
-                label="planned paths" if i == 0 else None)
-    _draw_goals(ax, goal_estimates(log), colours)
-
+    _draw_flight(ax, log, world, colours)
     track = log.track
-    if len(track):
-        ax.plot(track.position_ned[:, 1], track.position_ned[:, 0], color="black", lw=1.4, zorder=5,
-                label="flown (LOCAL_POSITION_NED)")
     _draw_steps(ax, key_ax, log)
+    _draw_approaches(fig, log, world, colours)
     ax.set_xlabel("east (m)")
     ax.set_ylabel("north (m)")
     _set_limits(ax, world, track)
@@ -96,6 +90,41 @@ def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
     handles, labels = ax.get_legend_handles_labels()
     key_ax.legend(handles, labels, loc="lower left", fontsize=8.5, frameon=False)
     return fig, ax
+
+
+def _draw_flight(ax: plt.Axes, log: FlightLog, world, colours: dict[str, str]) -> None:
+    """The world, the planned paths, the goal estimates and the track."""
+    if world is not None:
+        _draw_world(ax, world, colours)
+    for i, path_ned in enumerate(planned_paths(log)):
+        ax.plot(path_ned[:, 1], path_ned[:, 0], color="tab:cyan", lw=0.8, alpha=0.6, zorder=3,
+                label="planned paths" if i == 0 else None)
+    _draw_goals(ax, goal_estimates(log), colours)
+    track = log.track
+    if len(track):
+        ax.plot(track.position_ned[:, 1], track.position_ned[:, 0], color="black", lw=1.4, zorder=5,
+                label="flown (LOCAL_POSITION_NED)")
+
+
+def _draw_approaches(fig: plt.Figure, log: FlightLog, world, colours: dict[str, str]) -> None:
+    """A close-up of each approach, around the last goal it planned for, with the stand-off circle."""
+    last_goal_ne: dict[str, np.ndarray] = {}
+    for _, plan in log.history.key_changes(bb.PLAN):
+        if isinstance(plan, dict) and plan.get("goal_ned") is not None:
+            last_goal_ne[plan["role"]] = np.asarray(plan["goal_ned"][:2], dtype=float)
+    standoff_m = standoff_from_mission(log.mission_text)
+    for i, (role, goal_ne) in enumerate(list(last_goal_ne.items())[:MAX_CLOSE_UPS]):
+        zoom = fig.add_axes((0.64 + i * 0.18, 0.36, 0.16, 0.22))
+        _draw_flight(zoom, log, world, colours)
+        if standoff_m is not None:
+            zoom.add_patch(mpatches.Circle((goal_ne[1], goal_ne[0]), standoff_m, fill=False, ls="--", lw=0.8,
+                                           ec=colours.get(role, "grey"), zorder=4))
+        zoom.set_xlim(goal_ne[1] - CLOSE_UP_HALF_M, goal_ne[1] + CLOSE_UP_HALF_M)
+        zoom.set_ylim(goal_ne[0] - CLOSE_UP_HALF_M, goal_ne[0] + CLOSE_UP_HALF_M)
+        zoom.set_aspect("equal", adjustable="box")
+        zoom.tick_params(labelsize=6)
+        zoom.set_title(f"approach to {role}" + (f" ({standoff_m:g} m stand-off)" if standoff_m else ""),
+                       fontsize=8)
 
 
 def save_plot(log: FlightLog, path: Path) -> None:

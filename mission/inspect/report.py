@@ -34,7 +34,7 @@ def report(log: FlightLog) -> str:
 
     closest = summary.get("closest_horizontal_approach_m") or {}
     lines += ["", "Closest horizontal approach"]
-    standoff_m = _standoff_m(log.mission_text)
+    standoff_m = standoff_from_mission(log.mission_text)
     for name, distance_m in closest.items():
         verdict = ""
         if standoff_m is not None:
@@ -83,7 +83,7 @@ def _outcome_line(summary: dict) -> str:
     return line
 
 
-def _standoff_m(mission_text: str) -> float | None:
+def standoff_from_mission(mission_text: str) -> float | None:
     try:
         safety = (yaml.safe_load(mission_text) or {}).get("safety") or {}
         return float(safety["standoff_m"])
