@@ -187,9 +187,8 @@ def person_primitives(person: Person, state: PersonState, colours: PersonColours
     # The torso is a capsule squashed front to back, in the body frame (x fwd, y right, z up).
     body_from_world = np.array([forward, right, up])
     torso_scale = np.array([0.62, 1.0, 1.0])
-    torso_centre = at(0.0, 0.0, 0.0)
     torso_r = 0.105 * h
-    torso = Primitive("capsule", np.diag(1.0 / torso_scale) @ body_from_world, torso_centre,
+    torso = Primitive("capsule", np.diag(1.0 / torso_scale) @ body_from_world, feet,
                       (np.array([0.0, 0.0, 0.58 * h]),
                        np.array([0.0, 0.0, shoulder_h - 0.9 * torso_r]), torso_r),
                       BandedMaterial([(0.505 * h, colours.trousers), (h, colours.shirt)]), owner)
