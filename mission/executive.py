@@ -22,6 +22,7 @@ import py_trees
 from py_trees.common import Access, Status
 
 from mission import blackboard as bb
+from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext
 from mission.geometry import horizontal_distance_m
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
@@ -122,15 +123,11 @@ class Executive:
         if outcome == OUTCOME_INTERRUPTED:
             root.stop(Status.INVALID)
             self._make_safe()
-        elif fly.status == Status.SUCCESS:
-            outcome = OUTCOME_SUCCEEDED
-        elif writer.get(bb.SAFETY_TRIPPED) == "vehicle link lost":
-            outcome = OUTCOME_LINK_LOST
-        else:
-            outcome = OUTCOME_ABORTED
-        reason = writer.get(bb.SAFETY_TRIPPED)
-        if outcome == OUTCOME_INTERRUPTED:
             reason = "interrupted by a signal" if self._interrupted.is_set() else "out of mission time"
+        else:
+            reason = writer.get(bb.SAFETY_TRIPPED)
+            outcome = (OUTCOME_SUCCEEDED if fly.status == Status.SUCCESS
+                       else OUTCOME_LINK_LOST if reason == LINK_LOST else OUTCOME_ABORTED)
         summary = self._summary(outcome, ctx.now_s() - start_s, time.monotonic() - wall_start_s, tick, reason)
         write_summary(self.log_dir / SUMMARY, summary)
         return summary

@@ -35,12 +35,15 @@ class SafetyGuard(MissionBehaviour):
         return Status.FAILURE if self.tripped else Status.SUCCESS
 
 
+LINK_LOST = "vehicle link lost"
+
+
 class LinkAlive(SafetyGuard):
     def __init__(self, ctx: MissionContext) -> None:
         super().__init__("Link alive", ctx)
 
     def problem(self) -> str | None:
-        return None if self.read(bb.LINK_OK, True) else "vehicle link lost"
+        return None if self.read(bb.LINK_OK, True) else LINK_LOST
 
 
 class BatteryAbove(SafetyGuard):
