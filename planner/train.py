@@ -58,6 +58,7 @@ class TrainConfig:
     threads: int = 2
     train_limit: int | None = None
     val_limit: int | None = None
+    time_budget_s: float | None = None  # stop (and finish the LR decay) after this much training time
     model: UNetConfig = field(default_factory=UNetConfig)
 
 
@@ -110,10 +111,10 @@ class Ema:
                 ema_p.copy_(p)
 
 
-def learning_rate_at(step: int, total_steps: int, config: TrainConfig) -> float:
+def learning_rate_at(progress: float, step: int, config: TrainConfig) -> float:
+    """Linear warm-up over the first steps, then cosine decay to 5 % as ``progress`` goes 0 → 1."""
     if step < config.warmup_steps:
         return config.learning_rate * (step + 1) / config.warmup_steps
-    progress = (step - config.warmup_steps) / max(1, total_steps - config.warmup_steps)
     return config.learning_rate * (0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress))))
 
 
@@ -151,6 +152,9 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
     """Train (or resume) a run in ``config.run_dir``; returns the last epoch's metrics."""
     torch.set_num_threads(config.threads)
     rank, world_size = _distributed()
+    if world_size > 1 and config.time_budget_s is not None:
+        # Ranks would stop at different steps and leave the others waiting in an all-reduce.
+        raise InputError("a time budget is for single-process runs, not torchrun", field="--time-budget-min")
     device = torch.device(f"cuda:{int(os.environ.get('LOCAL_RANK', 0))}" if torch.cuda.is_available() else "cpu")
     torch.manual_seed(config.seed + rank)
     run_dir = Path(config.run_dir)
@@ -177,7 +181,13 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
     per_rank = len(train_x0) // world_size
     steps_per_epoch = per_rank // config.batch_size
     total_steps = steps_per_epoch * config.epochs
+    # With a time budget, progress is whichever of steps and training time is further along, so
+    # a run on a busy machine still decays its learning rate and ends on time (at the price of
+    # depending on the machine's speed); without one it depends on the seed alone.
+    trained_s = state.get("trained_s", 0.0) if resume else 0.0
     for epoch in range(start_epoch, config.epochs):
+        if config.time_budget_s is not None and trained_s >= config.time_budget_s:
+            break
         began = time.perf_counter()
         generator = torch.Generator().manual_seed(config.seed * 1000 + epoch)
         order = torch.randperm(len(train_x0), generator=generator)[rank * per_rank:(rank + 1) * per_rank]
@@ -192,8 +202,12 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             x_t = schedule.q_sample(x0, t, torch.randn_like(x0))
             features = timestep_features(t, config.model.step_features, schedule.num_steps)
             loss = mask_loss(trained(x_t, condition, features), x0, config.lambda_path, config.lambda_endpoint)
+            elapsed_s = trained_s + time.perf_counter() - began
+            progress = step / max(1, total_steps)
+            if config.time_budget_s is not None:
+                progress = max(progress, elapsed_s / config.time_budget_s)
             for group in optimizer.param_groups:
-                group["lr"] = learning_rate_at(step, total_steps, config)
+                group["lr"] = learning_rate_at(progress, step, config)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -201,16 +215,21 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             step += 1
             running += loss.item()
             bar.set_postfix(loss=f"{running / (batch_index + 1):.4f}")
+            if config.time_budget_s is not None and elapsed_s >= config.time_budget_s:
+                break
+        trained_s += time.perf_counter() - began
+        steps_done = batch_index + 1
         if rank != 0:
             continue
-        metrics = {"epoch": epoch + 1, "step": step, "train_loss": running / max(1, steps_per_epoch),
+        metrics = {"epoch": epoch + 1, "step": step, "train_loss": running / max(1, steps_done),
                    "epoch_s": time.perf_counter() - began,
                    **validate(ema.model, schedule, val_x0, val_cond, config)}
         history.append(metrics)
         log.info("epoch %d: %s", epoch + 1, {k: round(v, 5) for k, v in metrics.items()})
         torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
                     "optimizer": optimizer.state_dict(), "epoch": epoch + 1, "step": step, "history": history,
-                    "rng": torch.get_rng_state(), "config": _config_dict(config)}, checkpoint_path)
+                    "rng": torch.get_rng_state(), "trained_s": trained_s, "config": _config_dict(config)},
+                   checkpoint_path)
         export = {"trained_epochs": epoch + 1, "history": history, "train_config": _config_dict(config),
                   **(info or {})}
         save_inference_weights(ema.model.cpu(), schedule.num_steps, run_dir / "unet_ema.pt", export)

@@ -21,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--base-channels", type=int, default=16)
     parser.add_argument("--train-limit", type=int, help="use only the first N training samples")
     parser.add_argument("--val-limit", type=int, help="use only the first N validation samples")
+    parser.add_argument("--time-budget-min", type=float,
+                        help="stop after this many minutes of training; the learning rate decays to match")
     parser.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
     parser.add_argument("--export", type=Path, help="also write the EMA weights here each epoch (e.g. planner/weights/unet_ema.pt)")
 
@@ -36,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     config = TrainConfig(data_dir=str(args.data), run_dir=str(args.run_dir), epochs=args.epochs,
                          batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed, threads=args.threads,
                          train_limit=args.train_limit, val_limit=args.val_limit,
+                         time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
                          model=UNetConfig(base_channels=args.base_channels))
     command = "humandiffusion " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     metrics = train(config, resume=args.resume, export_to=args.export, info={"command": command})
