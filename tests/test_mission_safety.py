@@ -77,3 +77,13 @@ def test_person_never_found_fails_the_step_and_lands_safe(tmp_path):
     find = next(s for s in summary["steps"] if s["kind"] == "find")
     assert find["result"] == "failed" and "timed out" in find["message"]
     assert state.mode == "RTL" and not state.armed and near_home(state)
+
+
+def test_preflight_refuses_with_one_message_and_never_arms(tmp_path):
+    mission = load_mission("missions/accident_response.yaml")
+    summary = dry_run(mission, tmp_path / "log", speedup=SPEEDUP, intrinsics=CAMERA,
+                      sitl_params_override={"GRIP_ENABLE": 0, "RTL_ALT": 1500})
+    assert summary["outcome"] == "aborted" and exit_code(summary) == 1
+    assert summary["reason"].startswith("preflight refused: ")
+    assert "GRIP_ENABLE" in summary["reason"] and "RTL_ALT 15 m" in summary["reason"]
+    assert summary["steps"] == [] and not summary["vehicle_at_end"]["armed"]
