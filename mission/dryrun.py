@@ -71,6 +71,7 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         return Capture(frame.rgb, frame.depth_m, frame.people)
 
     camera_faults = faults.camera() if faults is not None else None
+    oracle_noise = faults.oracle_noise() if faults is not None else None
 
     def people_ned(t_s: float) -> dict[str, np.ndarray]:
         return {person.name: world.person_position_ned(person, t_s) for person in world.people}
@@ -79,8 +80,9 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         # An external autopilot's true position is unknown here: no ground-truth scoring.
         camera = capture if camera_faults is None else camera_faults.wrap(capture)
         return fly(mission, connect, camera, intrinsics, log_dir, seed=seed, ground_truth=None,
-                   progress=progress, max_duration_s=max_duration_s)
+                   progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise)
 
+    from common.signing import load_signing_key
     from sim.faults_config import estimate_error_ned
     from sim.sitl import SitlAutopilot, SitlConfig
 
@@ -89,8 +91,10 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
     params.update(sitl_params_override or {})
     config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
                         params=params, seed=seed)
+    key_file = mission.vehicle.signing_key_file
     sitl = SitlAutopilot(listen="tcpin:127.0.0.1:0", speedup=speedup, config=config,
-                         faults=faults.sitl_faults() if faults is not None else None)
+                         faults=faults.sitl_faults() if faults is not None else None,
+                         signing_key=load_signing_key(key_file) if key_file else None)
     if sitl_faults is not None:
         sitl_faults(sitl)
     sitl.start()
@@ -99,6 +103,6 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         # the camera sees from where the vehicle really is, whatever its estimate says
         camera = capture if camera_faults is None else camera_faults.wrap(capture, lambda: estimate_error_ned(sitl))
         return fly(mission, sitl.connect_url, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,
-                   progress=progress, max_duration_s=max_duration_s)
+                   progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise)
     finally:
         sitl.stop()

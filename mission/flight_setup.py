@@ -20,17 +20,18 @@ CONNECT_TIMEOUT_S = 30.0
 POSITION_TIMEOUT_S = 60.0
 
 
-def make_detector(mission: Mission, seed: int) -> Any:
-    from perception.detectors.oracle import OracleDetector
+def make_detector(mission: Mission, seed: int, oracle_noise: Any = None) -> Any:
+    """The mission's detector; ``oracle_noise`` (an ``OracleNoise``) replaces the oracle's default noise."""
+    from perception.detectors.oracle import OracleDetector, OracleNoise
     if mission.perception.detector == "oracle":
-        return OracleDetector(seed=seed)
+        return OracleDetector(noise=oracle_noise or OracleNoise(), seed=seed)
     from perception.detectors.yolo_onnx import YoloOnnxDetector
     return YoloOnnxDetector(mission.perception.weights) if mission.perception.weights else YoloOnnxDetector()
 
 
 def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrinsics, log_dir: Path, *,
         seed: int = 0, ground_truth: GroundTruth | None = None, progress=None,
-        max_duration_s: float = 1800.0) -> dict:
+        max_duration_s: float = 1800.0, oracle_noise: Any = None) -> dict:
     """Connect to the vehicle at ``url`` and fly the mission; returns the flight summary.
 
     Raises :class:`flight.errors.LinkError` when the link cannot be opened or the vehicle never
@@ -52,7 +53,7 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
         ctx.link = link
         ctx.streamer = PathStreamer(link)
         ctx.planner = ApproachPlanner(mission.planner.kind, intrinsics, sampling_steps=mission.planner.sampling_steps)
-        perception = PerceptionLoop(capture, make_detector(mission, seed), intrinsics,
+        perception = PerceptionLoop(capture, make_detector(mission, seed, oracle_noise), intrinsics,
                                     confidence_min=mission.perception.confidence_min,
                                     coast_s=mission.perception.coast_s,
                                     match_radius_m=mission.perception.match_radius_m)

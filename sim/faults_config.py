@@ -9,7 +9,9 @@ random choice from one seed, so a (faults, seed) pair always gives the same :cla
 
 The plan then yields the pieces the dry run wires in: :meth:`FaultPlan.sitl_faults` for the
 built-in SITL, :meth:`FaultPlan.apply_to_world` for the world, :meth:`FaultPlan.camera` for
-the simulated camera, :meth:`FaultPlan.sitl_params` for the autopilot's parameters.
+the simulated camera, :meth:`FaultPlan.oracle_noise` for the oracle detector's misses and false
+positives (with the oracle's own confidences), :meth:`FaultPlan.sitl_params` for the
+autopilot's parameters.
 
 Named profiles (:data:`PROFILES`): ``none``; ``default``, a realistic flight with the failure
 causes the HumanDiffusion field trials report (perception loss, controller tracking errors
@@ -17,9 +19,10 @@ from wind and a drifting estimate, communication dropouts); ``harsh``, several t
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -98,8 +101,8 @@ class FaultPlan:
     seed: int = 0
     source: str = "<faults>"
     dropouts_s: tuple[Window, ...] = ()
-    miss_probability: float = 0.0
-    false_positives_per_frame: float = 0.0
+    miss_probability: float | None = None            # None: the oracle detector's own figure
+    false_positives_per_frame: float | None = None
     occluders: tuple[dict, ...] = ()
     walkers: tuple[Walker, ...] = ()
     packet_loss: float = 0.0
@@ -125,8 +128,15 @@ class FaultPlan:
         return {} if self.battery_capacity_mah is None else {"BATT_CAPACITY": self.battery_capacity_mah}
 
     def camera(self) -> CameraFaults:
-        return CameraFaults(self.dropouts_s, self.miss_probability, self.false_positives_per_frame,
-                            seed=self.seed)
+        return CameraFaults(self.dropouts_s)
+
+    def oracle_noise(self) -> Any:
+        """The oracle detector's noise with this plan's misses and false positives (None: unchanged)."""
+        from perception.detectors.oracle import OracleNoise
+        changes = {name: value for name, value in (("miss_probability", self.miss_probability),
+                                                   ("false_positives_per_frame", self.false_positives_per_frame))
+                   if value is not None}
+        return dataclasses.replace(OracleNoise(), **changes) if changes else None
 
     def apply_to_world(self, world: Any) -> Any:
         """``world`` with the extra occluders and walking people (checked like a world file)."""
@@ -202,11 +212,13 @@ def parse_faults(data: Any, file: str = "<faults>", seed: int = 0, line: int | N
 
     perception = r.section(top, "perception", "faults.perception", _PERCEPTION_KEYS)
     plan["dropouts_s"] = r.windows(perception, "dropouts_s", "faults.perception.dropouts_s", rng) or ()
-    plan["miss_probability"] = r.number(perception, "miss_probability", "faults.perception.miss_probability",
-                                        0.0, minimum=0.0, maximum=1.0)
-    plan["false_positives_per_frame"] = r.number(perception, "false_positives_per_frame",
-                                                 "faults.perception.false_positives_per_frame",
-                                                 0.0, minimum=0.0, maximum=20.0)
+    if "miss_probability" in perception:
+        plan["miss_probability"] = r.number(perception, "miss_probability", "faults.perception.miss_probability",
+                                            minimum=0.0, maximum=1.0)
+    if "false_positives_per_frame" in perception:
+        plan["false_positives_per_frame"] = r.number(perception, "false_positives_per_frame",
+                                                     "faults.perception.false_positives_per_frame",
+                                                     minimum=0.0, maximum=20.0)
     plan["occluders"] = tuple(r.mapping(item, f"faults.occluders[{i}]", None, r.line(top, "occluders"))
                               for i, item in enumerate(r.sequence(top, "occluders", "faults.occluders")))
     plan["walkers"] = tuple(_walker(r, item, i, r.line(top, "walkers"))

@@ -11,7 +11,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from common.errors import InputError
 from common.yamlsource import load_yaml_text
-from sim.camera_faults import FALSE_POSITIVE_NAME, CameraFaults
+from sim.camera_faults import CameraFaults
 from sim.faults_config import PROFILES, load_fault_profile, parse_faults
 
 REPO = Path(__file__).resolve().parents[1]
@@ -126,10 +126,11 @@ class _Box:
     name: str
     box_xyxy_px: np.ndarray
     visible_fraction: float = 1.0
+    role: str = "victim"
 
 
 def _camera(**faults):
-    person = _Box("victim", np.array([100.0, 50.0, 130.0, 150.0]))
+    person = _Box("victim", np.array([100.0, 50.0, 130.0, 150.0]), role="victim")
     calls = []
 
     def capture(pose, t_s):
@@ -147,16 +148,22 @@ def test_camera_dropout_gives_a_blank_frame_with_nobody():
     assert faults.frames_dropped == 1
 
 
-def test_camera_misses_and_false_positives_are_seeded():
+def test_detector_misses_and_false_positives_go_to_the_oracle_noise():
+    from perception.detectors.oracle import OracleDetector, OracleNoise
+    noise = _plan(FULL).oracle_noise()
+    assert (noise.miss_probability, noise.false_positives_per_frame) == (0.2, 0.5)
+    assert noise.box_jitter_px == OracleNoise().box_jitter_px           # the rest as the oracle has it
+    assert _plan("faults:\n  wind: {speed_mps: 1}\n").oracle_noise() is None
+    person = _Box("victim", np.array([100.0, 50.0, 130.0, 150.0]))
+    rgb = np.zeros((240, 320, 3), np.uint8)
+
     def names(seed):
-        faults, capture, _ = _camera(miss_probability=0.5, false_positives_per_frame=1.0, seed=seed)
-        faulty = faults.wrap(capture)
-        return [tuple(p.name for p in faulty(None, t).people) for t in range(40)]
+        detector = OracleDetector(noise=noise, seed=seed)
+        return [tuple(d.label for d in detector.detect(rgb, [person])) for _ in range(60)]
     first = names(3)
     assert first == names(3) and first != names(4)
-    seen = [frame.count("victim") for frame in first]
-    assert 5 < sum(seen) < 35                                           # about half missed
-    assert sum(frame.count(FALSE_POSITIVE_NAME) for frame in first) > 20  # about one a frame
+    assert 30 < sum(frame.count("victim") for frame in first) < 58          # about a fifth missed
+    assert sum(frame.count(None) for frame in first) > 10                  # about one every other frame
 
 
 def test_camera_renders_from_the_true_position_under_drift():
