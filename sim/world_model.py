@@ -87,9 +87,6 @@ class BoxObstacle:
         local = _to_local_ne(points_ne, self.centre_ne, self.yaw_rad)
         return _box_signed_distance(local, self.size_m[:2] / 2.0)
 
-    @property
-    def bounding_radius_m(self) -> float:
-        return float(np.linalg.norm(self.size_m[:2]) / 2.0)
 
 
 @dataclass(frozen=True)
@@ -105,9 +102,6 @@ class CylinderObstacle:
         d = np.asarray(points_ne, dtype=float) - self.centre_ne
         return np.linalg.norm(d, axis=-1) - self.radius_m
 
-    @property
-    def bounding_radius_m(self) -> float:
-        return self.radius_m
 
 
 Obstacle = Union[BoxObstacle, CylinderObstacle]
@@ -145,9 +139,6 @@ class Occluder:
         scaled = np.linalg.norm(local / semi, axis=-1)
         return (scaled - 1.0) * float(np.min(semi))
 
-    @property
-    def bounding_radius_m(self) -> float:
-        return float(np.max(self.size_m[:2]) / 2.0)
 
 
 @dataclass(frozen=True)

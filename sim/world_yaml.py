@@ -7,20 +7,18 @@ Every problem raises :class:`common.errors.InputError` naming the file, the line
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
-from common.errors import InputError
 from common.yamlsource import LineDict, load_yaml
 from sim.world_model import (ENVIRONMENTS, FLOORS, OCCLUDER_KINDS, PERSON_RADIUS_M, Arena,
                              BoxObstacle, CylinderObstacle, Obstacle, Occluder, Person, Site,
                              World)
+from sim.yaml_fields import NAME, FieldReader
 
-_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 _TOP_KEYS = {"name", "environment", "floor", "arena", "home_ned", "sites", "obstacles",
              "occluders", "people"}
 _ARENA_KEYS = {"north_min", "north_max", "east_min", "east_max", "ceiling_m"}
@@ -34,98 +32,6 @@ PERSON_HEIGHT_RANGE_M = (1.0, 2.2)
 _PATH_CHECK_STEP_M = 0.05
 
 
-class _Reader:
-    """Typed access to line-aware YAML data, raising InputError with file, line and field."""
-
-    def __init__(self, file: str) -> None:
-        self.file = file
-
-    def fail(self, message: str, container: Any, key: Any, field: str) -> None:
-        line_of = getattr(container, "line_of", None)
-        line = line_of(key) if line_of is not None else None
-        raise InputError(message, file=self.file, line=line, field=field)
-
-    def mapping(self, container: Any, key: Any, field: str, allowed: set[str] | None,
-                required: set[str] = frozenset()) -> dict:
-        """The mapping at ``container[key]``; ``allowed=None`` accepts any keys."""
-        value = container[key]
-        if not isinstance(value, dict):
-            self.fail(f"must be a mapping, got {_kind(value)}", container, key, field)
-        for name in value if allowed is not None else ():
-            if name not in allowed:
-                choices = ", ".join(sorted(allowed))
-                self.fail(f"unknown key {name!r} (expected one of: {choices})", value, name,
-                          f"{field}.{name}" if field else str(name))
-        for name in sorted(required):
-            if name not in value:
-                self.fail(f"missing required key {name!r}", container, key, field or "<top>")
-        return value
-
-    def number(self, container: Any, key: Any, field: str, *, minimum: float | None = None,
-               positive: bool = False) -> float:
-        value = container[key]
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(f"must be a number, got {_kind(value)}", container, key, field)
-        value = float(value)
-        if not math.isfinite(value):
-            self.fail("must be a finite number", container, key, field)
-        if positive and value <= 0.0:
-            self.fail(f"must be positive, got {value:g}", container, key, field)
-        if minimum is not None and value < minimum:
-            self.fail(f"must be at least {minimum:g}, got {value:g}", container, key, field)
-        return value
-
-    def text(self, container: Any, key: Any, field: str, *, choices: tuple[str, ...] = (),
-             name_like: bool = False) -> str:
-        value = container[key]
-        if not isinstance(value, str) or not value:
-            self.fail(f"must be a non-empty string, got {_kind(value)}", container, key, field)
-        if choices and value not in choices:
-            self.fail(f"must be one of {', '.join(choices)}, got {value!r}", container, key, field)
-        if name_like and not _NAME.match(value):
-            self.fail(f"{value!r} is not a plain name (letters, digits, _ and -)", container, key,
-                      field)
-        return value
-
-    def boolean(self, container: Any, key: Any, field: str) -> bool:
-        value = container[key]
-        if not isinstance(value, bool):
-            self.fail(f"must be true or false, got {_kind(value)}", container, key, field)
-        return value
-
-    def vector(self, container: Any, key: Any, field: str, lengths: tuple[int, ...],
-               *, positive: bool = False) -> np.ndarray:
-        value = container[key]
-        if not isinstance(value, list) or len(value) not in lengths:
-            sizes = " or ".join(str(n) for n in lengths)
-            self.fail(f"must be a list of {sizes} numbers", container, key, field)
-        return np.array([self.number(value, i, f"{field}[{i}]", positive=positive)
-                         for i in range(len(value))])
-
-    def colour(self, container: Any, key: Any, field: str) -> tuple[int, int, int]:
-        value = container[key]
-        if (not isinstance(value, list) or len(value) != 3
-                or any(isinstance(c, bool) or not isinstance(c, int) or not 0 <= c <= 255
-                       for c in value)):
-            self.fail("must be [r, g, b] with integers 0..255", container, key, field)
-        return int(value[0]), int(value[1]), int(value[2])
-
-    def sequence(self, container: Any, key: Any, field: str) -> list:
-        value = container[key]
-        if not isinstance(value, list):
-            self.fail(f"must be a list, got {_kind(value)}", container, key, field)
-        return value
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing"
-    if isinstance(value, bool):
-        return "a boolean"
-    return {dict: "a mapping", list: "a list", str: "a string", int: "a number",
-            float: "a number"}.get(type(value), type(value).__name__)
-
-
 def load_world(path: str | Path) -> World:
     """Read and validate a world YAML file."""
     return parse_world(load_yaml(path), file=str(path))
@@ -133,7 +39,7 @@ def load_world(path: str | Path) -> World:
 
 def parse_world(data: Any, file: str = "<world>", default_name: str | None = None) -> World:
     """Validate world data (line-aware from :func:`common.yamlsource.load_yaml`, or plain)."""
-    reader = _Reader(file)
+    reader = FieldReader(file)
     holder = LineDict({"": data})  # lets the top level be checked like any nested mapping
     holder.line = getattr(data, "line", 1)
     top = reader.mapping(holder, "", "", _TOP_KEYS, {"arena", "home_ned", "sites"})
@@ -159,7 +65,7 @@ def parse_world(data: Any, file: str = "<world>", default_name: str | None = Non
     sites: dict[str, Site] = {}
     for site_name in sites_data:
         field = f"sites.{site_name}"
-        if not isinstance(site_name, str) or not _NAME.match(site_name):
+        if not isinstance(site_name, str) or not NAME.match(site_name):
             reader.fail(f"{site_name!r} is not a plain name", sites_data, site_name, field)
         position = _point(reader, sites_data, site_name, field, arena)
         _check_clear(reader, sites_data, site_name, field, position[None, :2], obstacles, 0.0)
@@ -178,11 +84,11 @@ def parse_world(data: Any, file: str = "<world>", default_name: str | None = Non
                  floor=floor, source=file)
 
 
-def _optional_list(reader: _Reader, top: dict, key: str) -> list:
+def _optional_list(reader: FieldReader, top: dict, key: str) -> list:
     return reader.sequence(top, key, key) if key in top else []
 
 
-def _arena(reader: _Reader, top: dict) -> Arena:
+def _arena(reader: FieldReader, top: dict) -> Arena:
     data = reader.mapping(top, "arena", "arena", _ARENA_KEYS, _ARENA_KEYS)
     values = {key: reader.number(data, key, f"arena.{key}") for key in _ARENA_KEYS}
     for low, high in (("north_min", "north_max"), ("east_min", "east_max")):
@@ -195,7 +101,7 @@ def _arena(reader: _Reader, top: dict) -> Arena:
     return Arena(**values)
 
 
-def _point(reader: _Reader, container: Any, key: Any, field: str, arena: Arena) -> np.ndarray:
+def _point(reader: FieldReader, container: Any, key: Any, field: str, arena: Arena) -> np.ndarray:
     """A NED point given as [north, east] (on the floor) or [north, east, down], inside the arena."""
     value = reader.vector(container, key, field, (2, 3))
     point = np.append(value, 0.0) if len(value) == 2 else value
@@ -207,7 +113,7 @@ def _point(reader: _Reader, container: Any, key: Any, field: str, arena: Arena) 
     return point
 
 
-def _centre(reader: _Reader, data: dict, field: str, arena: Arena) -> np.ndarray:
+def _centre(reader: FieldReader, data: dict, field: str, arena: Arena) -> np.ndarray:
     centre = reader.vector(data, "centre_ne", f"{field}.centre_ne", (2,))
     if not arena.contains_ne(centre):
         reader.fail(f"({centre[0]:g}, {centre[1]:g}) is outside the arena", data, "centre_ne",
@@ -215,14 +121,14 @@ def _centre(reader: _Reader, data: dict, field: str, arena: Arena) -> np.ndarray
     return centre
 
 
-def _height_below_ceiling(reader: _Reader, data: dict, key: Any, field: str, height_m: float,
+def _height_below_ceiling(reader: FieldReader, data: dict, key: Any, field: str, height_m: float,
                           arena: Arena) -> None:
     if height_m > arena.ceiling_m:
         reader.fail(f"height {height_m:g} m is above the ceiling ({arena.ceiling_m:g} m)", data,
                     key, field)
 
 
-def _obstacle(reader: _Reader, items: list, index: int, arena: Arena) -> Obstacle:
+def _obstacle(reader: FieldReader, items: list, index: int, arena: Arena) -> Obstacle:
     field = f"obstacles[{index}]"
     raw = items[index]
     kind = None
@@ -249,7 +155,7 @@ def _obstacle(reader: _Reader, items: list, index: int, arena: Arena) -> Obstacl
         colour_rgb=_optional_colour(reader, data, "colour_rgb", field))
 
 
-def _occluder(reader: _Reader, items: list, index: int, arena: Arena) -> Occluder:
+def _occluder(reader: FieldReader, items: list, index: int, arena: Arena) -> Occluder:
     field = f"occluders[{index}]"
     data = reader.mapping(items, index, field, _OCCLUDER_KEYS, {"type", "centre_ne", "size_m"})
     kind = reader.text(data, "type", f"{field}.type", choices=OCCLUDER_KINDS)
@@ -260,17 +166,17 @@ def _occluder(reader: _Reader, items: list, index: int, arena: Arena) -> Occlude
                     colour_rgb=_optional_colour(reader, data, "colour_rgb", field))
 
 
-def _yaw(reader: _Reader, data: dict, field: str) -> float:
+def _yaw(reader: FieldReader, data: dict, field: str) -> float:
     if "yaw_deg" not in data:
         return 0.0
     return math.radians(reader.number(data, "yaw_deg", f"{field}.yaw_deg"))
 
 
-def _optional_colour(reader: _Reader, data: dict, key: str, field: str):
+def _optional_colour(reader: FieldReader, data: dict, key: str, field: str):
     return reader.colour(data, key, f"{field}.{key}") if key in data else None
 
 
-def _check_clear(reader: _Reader, container: Any, key: Any, field: str, points_ne: np.ndarray,
+def _check_clear(reader: FieldReader, container: Any, key: Any, field: str, points_ne: np.ndarray,
                  shapes: tuple, clearance_m: float, what: str = "obstacles") -> None:
     """Fail when any point is within ``clearance_m`` of (or inside) one of ``shapes``."""
     for k, shape in enumerate(shapes):
@@ -281,7 +187,7 @@ def _check_clear(reader: _Reader, container: Any, key: Any, field: str, points_n
                         key, field)
 
 
-def _person(reader: _Reader, items: list, index: int, arena: Arena, obstacles: tuple,
+def _person(reader: FieldReader, items: list, index: int, arena: Arena, obstacles: tuple,
             occluders: tuple) -> Person:
     field = f"people[{index}]"
     data = reader.mapping(items, index, field, _PERSON_KEYS, {"name", "role", "position_ned"})
@@ -336,14 +242,14 @@ def _person(reader: _Reader, items: list, index: int, arena: Arena, obstacles: t
         skin_rgb=_optional_colour(reader, data, "skin_rgb", field))
 
 
-def _feet(reader: _Reader, container: Any, key: Any, field: str, arena: Arena) -> np.ndarray:
+def _feet(reader: FieldReader, container: Any, key: Any, field: str, arena: Arena) -> np.ndarray:
     point = _point(reader, container, key, field, arena)
     if point[2] != 0.0:
         reader.fail("people stand on the floor: down must be 0", container, key, field)
     return point
 
 
-def _heading(reader: _Reader, data: dict, field: str) -> float:
+def _heading(reader: FieldReader, data: dict, field: str) -> float:
     if "heading_deg" not in data:
         return 0.0
     return math.radians(reader.number(data, "heading_deg", f"{field}.heading_deg"))
