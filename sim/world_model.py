@@ -88,7 +88,6 @@ class BoxObstacle:
         return _box_signed_distance(local, self.size_m[:2] / 2.0)
 
 
-
 @dataclass(frozen=True)
 class CylinderObstacle:
     """A vertical cylinder standing on the floor."""
@@ -101,7 +100,6 @@ class CylinderObstacle:
     def footprint_distance_m(self, points_ne: np.ndarray) -> np.ndarray:
         d = np.asarray(points_ne, dtype=float) - self.centre_ne
         return np.linalg.norm(d, axis=-1) - self.radius_m
-
 
 
 Obstacle = Union[BoxObstacle, CylinderObstacle]
@@ -138,7 +136,6 @@ class Occluder:
         semi = self.size_m[:2] / 2.0
         scaled = np.linalg.norm(local / semi, axis=-1)
         return (scaled - 1.0) * float(np.min(semi))
-
 
 
 @dataclass(frozen=True)
