@@ -82,7 +82,14 @@ def person_boxes(world: World, intrinsics: CameraIntrinsics, pose: CameraPose,
         dx, dy, dz = ray_directions(pose, x_cam, y_cam)
         body = np.zeros(x_cam.shape, dtype=bool)
         for i in mine:
-            body |= np.isfinite(primitives[i].intersect(origin, dx, dy, dz))
+            # Each part only where its own rectangle falls on the sample grid.
+            pr0, pr1, pc0, pc1 = extents[i]
+            a, b = np.searchsorted(rows, pr0), np.searchsorted(rows, pr1)
+            c, d = np.searchsorted(cols, pc0), np.searchsorted(cols, pc1)
+            if b <= a or d <= c:
+                continue
+            sub = (slice(a, b), slice(c, d))
+            body[sub] |= np.isfinite(primitives[i].intersect(origin, dx[sub], dy[sub], dz[sub]))
         in_image = (((rows >= 0) & (rows < k.height))[:, None]
                     & ((cols >= 0) & (cols < k.width))[None, :])
         if not (body & in_image).any():

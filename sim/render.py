@@ -105,7 +105,8 @@ class Renderer:
         self._gain = (vignette * self.appearance.light_rgb * self.appearance.exposure
                       * 255.0).astype(np.float32)
         grain = stable_rng(self.seed, "sensor").standard_normal((k.height, k.width, 1))
-        self._offset = (grain * self.appearance.sensor_noise + 0.5).astype(np.float32)
+        self._offset = np.repeat(grain * self.appearance.sensor_noise + 0.5, 3, axis=2
+                                 ).astype(np.float32)
 
     def render(self, pose: CameraPose, t_s: float = 0.0) -> Frame:
         """The frame the camera at ``pose`` sees at simulated time ``t_s``."""
@@ -135,25 +136,33 @@ class Renderer:
         arena = self.world.arena
         dx, dy, dz = rays.dx, rays.dy, rays.dz
         on, oe, od = (float(x) for x in rays.origin)  # Python floats keep the arithmetic float32
+        inside = bool(arena.contains_ne(rays.origin[:2])) and od > -arena.ceiling_m
         with np.errstate(divide="ignore", invalid="ignore"):
-            zbuf = -od / dz
-            zbuf[dz <= 0] = np.inf
+            # From inside the arena every plane is ahead along rays that head for it; the
+            # others divide by zero or less and come out infinite, not negative.
+            t_floor = -od / np.maximum(dz, 0.0)
+            f32 = np.float32
+            t_north = (np.where(dx >= 0, f32(arena.north_max - on), f32(arena.north_min - on))
+                       / dx)
+            t_east = (np.where(dy >= 0, f32(arena.east_max - oe), f32(arena.east_min - oe))
+                      / dy)
+            if not inside:   # a camera outside the arena sees only the walls' far sides
+                t_north[~(t_north > 0)] = np.inf
+                t_east[~(t_east > 0)] = np.inf
+            t_wall = np.minimum(t_north, t_east)
+            zbuf = np.minimum(t_floor, t_wall)
             surface = np.full(zbuf.shape, _FLOOR, dtype=np.int8)
-            walls = (((np.where(dx > 0, arena.north_max, arena.north_min) - on) / dx, _WALL_N),
-                     ((np.where(dy > 0, arena.east_max, arena.east_min) - oe) / dy, _WALL_E))
-            for t_wall, kind in walls:
-                nearer = (t_wall < zbuf) & (t_wall > 0)
-                zbuf[nearer] = t_wall[nearer]
-                surface[nearer] = kind
+            surface[t_east == zbuf] = _WALL_E
+            surface[t_north == zbuf] = _WALL_N
             if self.world.environment == "indoor":
-                t_ceiling = (-arena.ceiling_m - od) / dz
-                nearer = (dz < 0) & (t_ceiling < zbuf)
-                zbuf[nearer] = t_ceiling[nearer]
-                surface[nearer] = _CEILING
+                t_ceiling = (arena.ceiling_m + od) / np.maximum(-dz, 0.0)
+                surface[t_ceiling < zbuf] = _CEILING
+                np.minimum(zbuf, t_ceiling, out=zbuf)
             else:
                 # Outdoors the boundary is a fence with the sky above it.
-                over = (surface != _FLOOR) & (-(od + zbuf * dz) > _FENCE_HEIGHT_M)
+                over = (t_wall == zbuf) & (-(od + zbuf * dz) > _FENCE_HEIGHT_M)
                 zbuf[over] = np.inf
+        surface[t_floor == zbuf] = _FLOOR
         surface[~np.isfinite(zbuf)] = _SKY
         return zbuf, surface
 
@@ -248,8 +257,8 @@ class Renderer:
             albedo = prim.material.albedo(hits, self.noise)
             _put_rows(colour, px, lit(albedo, prim.material.shading_normals(hits, self.noise)))
 
-        image *= self._gain
-        image += self._offset
+        cv2.multiply(image, self._gain, dst=image)
+        cv2.add(image, self._offset, dst=image)
         # Saturating conversion to uint8 in one C pass (the grain can dip a pixel below 0,
         # which the absolute value folds back by at most a few levels).
         return cv2.convertScaleAbs(image)

@@ -163,3 +163,10 @@ def test_camera_of_a_landed_vehicle_below_the_floor_plane():
     (box,) = frame.people
     assert 0.1 < box.visible_fraction < 0.6 and box.box_xyxy_px[1] == 0.0
     assert frame.pose is pose
+
+
+def test_camera_outside_the_arena_still_renders():
+    # A vehicle that left the geofence: the frame is odd but well formed.
+    frame = Renderer(world(people=[PERSON]), SMALL, seed=0).render(level_pose(north=-4.0), 0.0)
+    assert frame.rgb.shape == (120, 160, 3)
+    assert np.all(np.isfinite(frame.depth_m)) and np.all(frame.depth_m >= 0.0)
