@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from mission import blackboard as bb  # noqa: E402
+from mission.behaviours.find import CoastToLastKnownGoal  # noqa: E402
 from mission.inspect import episodes  # noqa: E402
 from mission.inspect.logdir import FlightLog  # noqa: E402
 from mission.inspect.report import standoff_from_mission  # noqa: E402
@@ -27,7 +28,6 @@ FIGURE_SIZE_IN = (13.0, 10.0)
 DPI = 100
 ELLIPSE_SIGMA = 2.0
 MAX_ELLIPSES_PER_ROLE = 25     # beyond that the ellipses hide the map
-LIVE_TRACK_STATES = ("tracking", "coasting")
 MAX_CLOSE_UPS = 2
 CLOSE_UP_HALF_M = 2.0
 MAP_MARGIN_M = 1.0
@@ -46,19 +46,32 @@ class GoalEstimate:
 
 
 def goal_estimates(log: FlightLog) -> list[GoalEstimate]:
-    """Each posted target state with a goal, and the detection behind it where there was one."""
+    """The goal estimates the mission acted on, and the detection behind each where there was one.
+
+    That is while the target was tracked, and while coasting only as long as the tree flew on
+    the coasting goal: a track left behind (the mission moved on to someone else) is a bare
+    prediction, drifting and growing, that says nothing about the flight.
+    """
+    coasting = [stretch for node in log.history.nodes if node.cls == CoastToLastKnownGoal.__name__
+                for stretch in episodes.running_intervals(log.history, node.id)]
     estimates: list[GoalEstimate] = []
     for key in sorted({key for _, changed in log.history.board for key in changed if key.startswith("/targets/")}):
         role = key.rsplit("/", 1)[1]
         for time_s, target in log.history.key_changes(key):
             if not isinstance(target, dict) or target.get("goal_ned") is None:
                 continue
+            state = str(target.get("state", ""))
+            if not (state == "tracking" or (state == "coasting" and _within(coasting, time_s))):
+                continue
             covariance, detected = target.get("covariance_ne"), target.get("detected_ne")
             estimates.append(GoalEstimate(role, time_s, np.asarray(target["goal_ned"][:2], dtype=float),
                                           None if covariance is None else np.asarray(covariance, dtype=float),
-                                          str(target.get("state", "")),
-                                          None if detected is None else np.asarray(detected, dtype=float)))
+                                          state, None if detected is None else np.asarray(detected, dtype=float)))
     return estimates
+
+
+def _within(stretches: list[episodes.Interval], time_s: float) -> bool:
+    return any(s.start_s <= time_s and (s.end_s is None or time_s <= s.end_s) for s in stretches)
 
 
 def planned_paths(log: FlightLog) -> list[np.ndarray]:
@@ -95,7 +108,7 @@ def draw_map(log: FlightLog) -> tuple[plt.Figure, plt.Axes]:
 def _draw_flight(ax: plt.Axes, log: FlightLog, world, colours: dict[str, str]) -> None:
     """The world, the planned paths, the goal estimates and the track."""
     if world is not None:
-        _draw_world(ax, world, colours)
+        _draw_world(ax, world, colours, end_s=log.history.times_s[-1])
     for i, path_ned in enumerate(planned_paths(log)):
         ax.plot(path_ned[:, 1], path_ned[:, 0], color="tab:cyan", lw=0.8, alpha=0.6, zorder=3,
                 label="planned paths" if i == 0 else None)
@@ -153,7 +166,9 @@ def _people_roles(world) -> set[str]:
     return {person.role for person in world.people} if world is not None else set()
 
 
-def _draw_world(ax: plt.Axes, world, colours: dict[str, str]) -> None:
+def _draw_world(ax: plt.Axes, world, colours: dict[str, str], end_s: float) -> None:
+    """The arena, obstacles, occluders, sites and home; people where they started, and where
+    walking ones were at ``end_s`` (the world's clock is the mission's)."""
     from sim.world import BoxObstacle, CylinderObstacle
 
     arena = world.arena
@@ -180,10 +195,15 @@ def _draw_world(ax: plt.Axes, world, colours: dict[str, str]) -> None:
     ax.plot(world.home_ned[1], world.home_ned[0], marker="s", ms=7, color="black", mfc="none", zorder=4)
     ax.annotate("home", (world.home_ned[1], world.home_ned[0]), xytext=(5, -10), textcoords="offset points",
                 fontsize=8)
+    walkers_labelled = False
     for person in world.people:
         route_ne = person.route_ned[:, :2]
         if person.moves:
             ax.plot(route_ne[:, 1], route_ne[:, 0], ls=":", color=colours[person.role], lw=1.0, zorder=3)
+            end_ned = world.person_position_ned(person, end_s)
+            ax.plot(end_ned[1], end_ned[0], marker="*", ms=13, mfc="none", mec=colours[person.role], mew=1.2,
+                    zorder=6, label=None if walkers_labelled else "walking people at the end")
+            walkers_labelled = True
         ax.plot(person.position_ned[1], person.position_ned[0], marker="*", ms=13, color=colours[person.role],
                 mec="black", mew=0.5, zorder=6)
         ax.annotate(person.name if person.name == person.role else f"{person.name} ({person.role})",
@@ -199,11 +219,9 @@ def _draw_goals(ax: plt.Axes, estimates: list[GoalEstimate], colours: dict[str, 
         ax.plot(goals_ne[:, 1], goals_ne[:, 0], ".", ms=3, color=colour, alpha=0.7, zorder=6,
                 label=f"{role} goal estimates")
         seen = np.array([e.detected_ne for e in mine if e.detected_ne is not None]).reshape(-1, 2)
-        ax.plot(seen[:, 1], seen[:, 0], "x", ms=5, mew=1.0, color=colour, zorder=6,
+        ax.plot(seen[:, 1], seen[:, 0], "x", ms=5, mew=1.0, color="black", mec=colour, zorder=8,
                 label=f"{role} detections")
-        # a lost track's covariance grows without bound: only live tracks get an ellipse
-        with_cov = [estimate for estimate in mine
-                    if estimate.covariance_ne is not None and estimate.state in LIVE_TRACK_STATES]
+        with_cov = [estimate for estimate in mine if estimate.covariance_ne is not None]
         step = max(1, math.ceil(len(with_cov) / MAX_ELLIPSES_PER_ROLE))
         for i, estimate in enumerate(with_cov[::step]):
             ax.add_patch(_ellipse(estimate.goal_ne, estimate.covariance_ne, colour,
