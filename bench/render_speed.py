@@ -4,7 +4,7 @@
 their missions' routes (forward camera pitched 30° down at 1.5 m, as the dry run flies) at
 640×480, 512×512 and 64×64, and reports the median and 95th percentile per frame, both as
 CPU time of this process (what one core spends on a frame, whatever else shares the machine)
-and as wall-clock time. ``--cpu`` pins the process to one core.
+and as wall-clock time. ``--cpu`` pins the process (and OpenCV's threads) to one core.
 """
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -72,6 +73,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.cpu is not None:
         os.sched_setaffinity(0, {args.cpu})
+        cv2.setNumThreads(1)   # the floor warp and post-processing, on that core alone
     worlds = [load_world(WORLDS / f"{name}.yaml")
               for name in ("accident_response", "search_and_locate")]
     print("| world | size | CPU median ms | CPU p95 ms | wall median ms | wall p95 ms |")
