@@ -140,6 +140,8 @@ def test_bad_options_are_one_line_errors(tmp_path, capsys):
     write_log(tmp_path)
     _fails_with(["inspect", str(tmp_path), "--btlog", str(tmp_path / "run.log")], capsys, "--btlog", ".btlog")
     _fails_with(["inspect", str(tmp_path), "--at", "-3"], capsys, "--at")
+    _fails_with(["inspect", str(tmp_path), "--plot", str(tmp_path / "no" / "map.png")], capsys, "--plot",
+                "no such directory")
     _fails_with(["inspect", str(tmp_path), "--world", str(tmp_path / "none.yaml")], capsys, "--world")
 
 

@@ -38,6 +38,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"must be a time of 0 s or more, not {args.at:g}", field="--at")
     if args.btlog is not None and args.btlog.suffix != ".btlog":
         raise InputError("Groot2 opens only files named *.btlog", file=args.btlog, field="--btlog")
+    for option, path in (("--plot", args.plot), ("--html", args.html), ("--btlog", args.btlog)):
+        if path is not None and not path.resolve().parent.is_dir():
+            raise InputError("no such directory to write into", file=path, field=option)
     log = open_log_dir(args.log_dir, world=args.world)
     _print(at_time(log, args.at) if args.at is not None else report(log))
     if args.plot is not None:
