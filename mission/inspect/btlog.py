@@ -47,7 +47,7 @@ _TRANSITION_TAIL = struct.Struct("<HB")
 
 
 def uids(history: TreeHistory) -> dict[int, int]:
-    """BT.CPP numbers nodes 1, 2, 3, ... as it builds them, parents before children."""
+    """UIDs 1, 2, 3, ... parents before children, the order BT.CPP's parser creates nodes in."""
     order: list[int] = []
 
     def visit(node_id: int) -> None:
