@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -28,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Before torch loads OpenMP: on a shared CPU, threads spinning at barriers burn the share the
+    # other thread needs (measured on a loaded 2-core host: 3.8 s per step spinning, 0.6 s passive).
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from common.errors import InputError
     from planner.model import UNetConfig
     from planner.train import TrainConfig, train
