@@ -24,6 +24,7 @@ log = logging.getLogger(__name__)
 EKF_READY_S = 2.0
 RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
 CEILING_CLEARANCE_M = 0.5
+MIN_ACK_TIMEOUT_S = 0.25   # wall seconds: a loaded host must still answer within it
 GCS_HEARTBEATS_PER_TIMEOUT = 3
 # The handover vehicle's pack: at the SITL's 28 A hover draw it lasts about 10 minutes.
 BATTERY_CAPACITY_MAH = 5000
@@ -102,7 +103,10 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         truth = GroundTruth(lambda: np.asarray(sitl.state.position_ned, dtype=float), people_ned)
         # the camera sees from where the vehicle really is, whatever its estimate says
         camera = capture if camera_faults is None else camera_faults.wrap(capture, lambda: estimate_error_ned(sitl))
+        # The link's ack timeout runs on the wall clock: scaled down with the speed-up (to a floor
+        # a loaded host still meets), a lost ack costs the simulated flight seconds, not minutes.
         return fly(mission, sitl.connect_url, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,
-                   progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise)
+                   progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise,
+                   ack_timeout_s=max(MIN_ACK_TIMEOUT_S, 1.0 / speedup))
     finally:
         sitl.stop()

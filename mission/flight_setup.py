@@ -31,7 +31,7 @@ def make_detector(mission: Mission, seed: int, oracle_noise: Any = None) -> Any:
 
 def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrinsics, log_dir: Path, *,
         seed: int = 0, ground_truth: GroundTruth | None = None, progress=None,
-        max_duration_s: float = 1800.0, oracle_noise: Any = None) -> dict:
+        max_duration_s: float = 1800.0, oracle_noise: Any = None, ack_timeout_s: float = 1.0) -> dict:
     """Connect to the vehicle at ``url`` and fly the mission; returns the flight summary.
 
     Raises :class:`flight.errors.LinkError` when the link cannot be opened or the vehicle never
@@ -44,7 +44,7 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
     log_dir.mkdir(parents=True, exist_ok=True)
     key_file = mission.vehicle.signing_key_file
     link = VehicleLink(url, tlog_path=log_dir / TLOG, link_timeout_s=mission.safety.link_timeout_s,
-                       signing_key=load_signing_key(key_file) if key_file else None)
+                       signing_key=load_signing_key(key_file) if key_file else None, ack_timeout_s=ack_timeout_s)
     link.connect(timeout_s=CONNECT_TIMEOUT_S)
     ctx = MissionContext(mission)
     perception = None
