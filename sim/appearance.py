@@ -41,25 +41,32 @@ def _jitter(rng: np.random.Generator, rgb: Rgb, amount: float = 18.0) -> np.ndar
 
 
 @dataclass(frozen=True)
-class PersonColours:
+class PersonLooks:
+    """How one person looks: colours (0..1 RGB), and from the world their build (width
+    scale) and hair style (shapes come from the world, never from the seed)."""
+
     shirt: np.ndarray
     trousers: np.ndarray
     skin: np.ndarray
     hair: np.ndarray
     shoes: np.ndarray
+    build: float = 1.0
+    long_hair: bool = False
 
 
-def person_colours(seed: int, name: str, shirt: Rgb | None, trousers: Rgb | None,
-                   skin: Rgb | None) -> PersonColours:
-    """Clothing and skin (0..1 RGB) for one person: the world's colours, or seeded picks."""
+def person_looks(seed: int, name: str, shirt: Rgb | None, trousers: Rgb | None,
+                 skin: Rgb | None, build: float = 1.0, long_hair: bool = False) -> PersonLooks:
+    """Clothing and skin for one person (the world's colours, or seeded picks), with the
+    build and hair the world gives them."""
     rng = stable_rng(seed, f"person:{name}")
     def pick(given: Rgb | None, palette: tuple[Rgb, ...], amount: float) -> np.ndarray:
         choice = palette[int(rng.integers(len(palette)))]
         jittered = _jitter(rng, choice, amount)
         return np.asarray(given, dtype=np.float32) / 255.0 if given is not None else jittered
-    return PersonColours(shirt=pick(shirt, _SHIRTS, 20.0), trousers=pick(trousers, _TROUSERS, 12.0),
-                         skin=pick(skin, _SKINS, 8.0), hair=pick(None, _HAIRS, 10.0),
-                         shoes=pick(None, ((30, 28, 26), (70, 50, 35), (220, 220, 220)), 8.0))
+    return PersonLooks(shirt=pick(shirt, _SHIRTS, 20.0), trousers=pick(trousers, _TROUSERS, 12.0),
+                       skin=pick(skin, _SKINS, 8.0), hair=pick(None, _HAIRS, 10.0),
+                       shoes=pick(None, ((30, 28, 26), (70, 50, 35), (220, 220, 220)), 8.0),
+                       build=build, long_hair=long_hair)
 
 
 def object_colour(seed: int, key: str, given: Rgb | None) -> np.ndarray:

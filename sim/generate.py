@@ -152,7 +152,9 @@ def _people(layout: _Layout, count: int) -> list[dict]:
         start = _free_point(layout, 0.6, _PERSON_CLEARANCE_M)
         person: dict = {"name": f"{role}{index}", "role": role, "position_ned": _r(start),
                         "heading_deg": round(float(rng.uniform(-180, 180)), 1),
-                        "height_m": round(float(rng.uniform(1.55, 1.9)), 3)}
+                        "height_m": round(float(rng.uniform(1.55, 1.9)), 3),
+                        "build": round(float(rng.uniform(0.85, 1.2)), 2),
+                        "hair": "long" if rng.random() < 0.35 else "short"}
         if rng.random() < 0.4:
             path, here = [], start
             for _ in range(int(rng.integers(1, 4))):

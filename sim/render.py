@@ -24,7 +24,7 @@ import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraPose
 from sim import textures
-from sim.appearance import Appearance, person_colours, stable_rng
+from sim.appearance import Appearance, person_looks, stable_rng
 from sim.backdrop import sky_colours, wall_colours
 from sim.floor_texture import FloorTexture
 from sim.ground_truth import PersonBox, person_boxes
@@ -89,11 +89,13 @@ class Renderer:
         self.seed = int(seed)
         self.appearance = Appearance.draw(self.seed, world.environment, world.floor)
         self.noise = textures.NoiseBank(stable_rng(self.seed, "textures"))
+        # Ragged leafy edges are shape, not looks: the same for every seed.
+        self._shape_noise = textures.NoiseBank(stable_rng(0, "shapes"))
         self._static = static_primitives(world, self.seed, self.appearance)
         self._floor = FloorTexture(world, self.appearance, self.noise, self._static)
         self._person_shadows = PersonShadows(world, self.appearance)
-        self._colours = [person_colours(self.seed, p.name, p.shirt_rgb, p.trousers_rgb,
-                                        p.skin_rgb) for p in world.people]
+        self._looks = [person_looks(self.seed, p.name, p.shirt_rgb, p.trousers_rgb, p.skin_rgb,
+                                    p.build, p.hair == "long") for p in world.people]
         k = self.intrinsics
         u = (np.arange(k.width, dtype=np.float32) + 0.5 - k.cx) / k.fx
         v = (np.arange(k.height, dtype=np.float32) + 0.5 - k.cy) / k.fy
@@ -195,13 +197,13 @@ class Renderer:
         normals = prim.normals_world(p_local)
         grazing = np.abs(dot3(normals, d)) / np.sqrt(dot3(d, d))
         cut = np.zeros(wins.shape, dtype=bool)
-        cut[wins] = prim.material.cutout(p_local, grazing, self.noise)
+        cut[wins] = prim.material.cutout(p_local, grazing, self._shape_noise)
         return cut
 
     def _people_primitives(self, t_s: float) -> list[Primitive]:
         parts: list[Primitive] = []
         for index, person in enumerate(self.world.people):
-            parts += person_primitives(person, person.state_at(t_s), self._colours[index], index)
+            parts += person_primitives(person, person.state_at(t_s), self._looks[index], index)
         return parts
 
     # -- pass 2: shading --------------------------------------------------------------------

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim import raycast
-from sim.appearance import Appearance, PersonColours, object_colour
+from sim.appearance import Appearance, PersonLooks, object_colour
 from sim.rows import apply3, normalise3
 from sim.materials import (BandedMaterial, FoliageMaterial, GroundMaterial, HeadMaterial,
                            Material, PaintedMaterial)
@@ -145,10 +145,12 @@ def _occluder_primitive(occluder: Occluder, index: int, seed: int,
     return Primitive("sphere", _yawed_frame(occluder.yaw_rad, semi), centre, (1.0,), material)
 
 
-def person_primitives(person: Person, state: PersonState, colours: PersonColours,
+def person_primitives(person: Person, state: PersonState, looks: PersonLooks,
                       owner: int) -> list[Primitive]:
-    """A person as capsules and spheres in their body frame: legs, torso, arms, neck, head."""
+    """A person as capsules and spheres in their body frame: legs, torso, arms, neck, head
+    (and long hair for some), at human proportions of their height, widened by their build."""
     h = person.height_m
+    w = h * looks.build      # lateral sizes scale with the build
     heading = state.heading_rad
     forward = np.array([math.cos(heading), math.sin(heading), 0.0])
     right = np.array([-math.sin(heading), math.cos(heading), 0.0])
@@ -162,22 +164,22 @@ def person_primitives(person: Person, state: PersonState, colours: PersonColours
 
     identity = np.eye(3)
     origin = np.zeros(3)
-    leg_r, arm_r = 0.042 * h, 0.03 * h
+    leg_r, arm_r = 0.042 * w, 0.03 * w
     hip_h, shoulder_h = 0.50 * h, 0.805 * h
     shoe_top = 0.07 * h
-    legs = BandedMaterial([(shoe_top, colours.shoes), (h, colours.trousers)])
-    arms = BandedMaterial([(0.5 * h, colours.skin), (h, colours.shirt)])
+    legs = BandedMaterial([(shoe_top, looks.shoes), (h, looks.trousers)])
+    arms = BandedMaterial([(0.5 * h, looks.skin), (h, looks.shirt)])
     parts: list[Primitive] = []
     for side, phase in ((-1.0, 1.0), (1.0, -1.0)):
         angle = phase * swing
         leg_len = hip_h - leg_r
-        hip = at(0.0, side * 0.055 * h, hip_h)
+        hip = at(0.0, side * 0.055 * w, hip_h)
         ankle = hip + leg_len * (math.sin(angle) * forward - math.cos(angle) * up)
         parts.append(Primitive("capsule", identity, origin, (hip, ankle, leg_r), legs, owner))
         toe = ankle + 0.09 * h * forward
         parts.append(Primitive("capsule", identity, origin, (ankle, toe, 0.026 * h),
-                               Material(colours.shoes), owner))
-        shoulder = at(0.0, side * 0.125 * h, shoulder_h - arm_r)
+                               Material(looks.shoes), owner))
+        shoulder = at(0.0, side * 0.125 * w, shoulder_h - arm_r)
         arm_len = 0.32 * h
         arm_angle = -0.8 * angle
         hand = (shoulder + arm_len * (math.sin(arm_angle) * forward - math.cos(arm_angle) * up)
@@ -187,18 +189,24 @@ def person_primitives(person: Person, state: PersonState, colours: PersonColours
     # The torso is a capsule squashed front to back, in the body frame (x fwd, y right, z up).
     body_from_world = np.array([forward, right, up])
     torso_scale = np.array([0.62, 1.0, 1.0])
-    torso_r = 0.105 * h
+    torso_r = 0.105 * w
     torso = Primitive("capsule", np.diag(1.0 / torso_scale) @ body_from_world, feet,
                       (np.array([0.0, 0.0, 0.58 * h]),
                        np.array([0.0, 0.0, shoulder_h - 0.9 * torso_r]), torso_r),
-                      BandedMaterial([(0.505 * h, colours.trousers), (h, colours.shirt)]), owner)
+                      BandedMaterial([(0.505 * h, looks.trousers), (h, looks.shirt)]), owner)
     parts.append(torso)
     neck_bottom, neck_top = at(0.0, 0.0, 0.80 * h), at(0.0, 0.0, 0.88 * h)
     parts.append(Primitive("capsule", identity, origin, (neck_bottom, neck_top, 0.032 * h),
-                           Material(colours.skin * 0.92), owner))
+                           Material(looks.skin * 0.92), owner))
     head_semi = np.array([0.062, 0.056, 0.07]) * h
     head_centre = at(0.01 * h, 0.0, h - head_semi[2])
     parts.append(Primitive("sphere", np.diag(1.0 / head_semi) @ body_from_world, head_centre,
-                           (1.0,), HeadMaterial(colours.skin, colours.hair, hairline=0.45),
+                           (1.0,), HeadMaterial(looks.skin, looks.hair, hairline=0.45),
                            owner))
+    if looks.long_hair:
+        # Hair falling behind the head to the shoulders: a flattened ellipsoid at the back.
+        hair_semi = np.array([0.045, 0.07, 0.1]) * h
+        hair_centre = head_centre - 0.03 * h * forward - 0.06 * h * up
+        parts.append(Primitive("sphere", np.diag(1.0 / hair_semi) @ body_from_world,
+                               hair_centre, (1.0,), Material(looks.hair), owner))
     return parts

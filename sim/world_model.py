@@ -155,6 +155,7 @@ class Person:
     The walk starts at ``position_ned`` at time ``start_s`` and visits ``path_ned`` in order;
     at the end the person stops, or with ``loop`` walks back to the start and goes round again.
     ``heading_rad`` is the facing (yaw, 0 = north) while standing before the walk or with no path.
+    ``build`` scales the body's width (1 = average), ``hair`` is ``short`` or ``long``.
     """
 
     name: str
@@ -166,6 +167,8 @@ class Person:
     start_s: float = 0.0
     heading_rad: float = 0.0
     height_m: float = 1.75
+    build: float = 1.0
+    hair: str = "short"
     shirt_rgb: Rgb | None = None
     trousers_rgb: Rgb | None = None
     skin_rgb: Rgb | None = None
@@ -213,6 +216,7 @@ class Person:
         return self.state_at(t_s).position_ned
 
 
+HAIR_STYLES = ("short", "long")
 ENVIRONMENTS = ("indoor", "outdoor")
 FLOORS = ("tiles", "concrete", "wood", "grass")
 

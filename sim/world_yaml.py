@@ -14,9 +14,9 @@ import numpy as np
 import yaml
 
 from common.yamlsource import LineDict, load_yaml
-from sim.world_model import (ENVIRONMENTS, FLOORS, OCCLUDER_KINDS, PERSON_RADIUS_M, Arena,
-                             BoxObstacle, CylinderObstacle, Obstacle, Occluder, Person, Site,
-                             World)
+from sim.world_model import (ENVIRONMENTS, FLOORS, HAIR_STYLES, OCCLUDER_KINDS,
+                             PERSON_RADIUS_M, Arena, BoxObstacle, CylinderObstacle, Obstacle,
+                             Occluder, Person, Site, World)
 from sim.yaml_fields import NAME, FieldReader
 
 _TOP_KEYS = {"name", "environment", "floor", "arena", "home_ned", "sites", "obstacles",
@@ -25,9 +25,11 @@ _ARENA_KEYS = {"north_min", "north_max", "east_min", "east_max", "ceiling_m"}
 _BOX_KEYS = {"type", "centre_ne", "size_m", "yaw_deg", "colour_rgb"}
 _CYLINDER_KEYS = {"type", "centre_ne", "radius_m", "height_m", "colour_rgb"}
 _OCCLUDER_KEYS = {"type", "centre_ne", "size_m", "yaw_deg", "colour_rgb"}
-_PERSON_KEYS = {"name", "role", "position_ned", "heading_deg", "height_m", "path_ned",
-                "speed_mps", "loop", "start_s", "shirt_rgb", "trousers_rgb", "skin_rgb"}
+_PERSON_KEYS = {"name", "role", "position_ned", "heading_deg", "height_m", "build", "hair",
+                "path_ned", "speed_mps", "loop", "start_s", "shirt_rgb", "trousers_rgb",
+                "skin_rgb"}
 PERSON_HEIGHT_RANGE_M = (1.0, 2.2)
+PERSON_BUILD_RANGE = (0.8, 1.3)
 # Walking paths are checked against obstacles at this spacing.
 _PATH_CHECK_STEP_M = 0.05
 
@@ -232,11 +234,20 @@ def _person(reader: FieldReader, items: list, index: int, arena: Arena, obstacle
         if not low <= height <= high:
             reader.fail(f"must be between {low:g} and {high:g} m, got {height:g}", data,
                         "height_m", f"{field}.height_m")
+    build = 1.0
+    if "build" in data:
+        build = reader.number(data, "build", f"{field}.build", positive=True)
+        low, high = PERSON_BUILD_RANGE
+        if not low <= build <= high:
+            reader.fail(f"must be between {low:g} and {high:g}, got {build:g}", data, "build",
+                        f"{field}.build")
+    hair = (reader.text(data, "hair", f"{field}.hair", choices=HAIR_STYLES) if "hair" in data
+            else "short")
     return Person(
         name=name, role=role, position_ned=position, path_ned=path, speed_mps=speed, loop=loop,
         start_s=(reader.number(data, "start_s", f"{field}.start_s", minimum=0.0)
                  if "start_s" in data else 0.0),
-        heading_rad=_heading(reader, data, field), height_m=height,
+        heading_rad=_heading(reader, data, field), height_m=height, build=build, hair=hair,
         shirt_rgb=_optional_colour(reader, data, "shirt_rgb", field),
         trousers_rgb=_optional_colour(reader, data, "trousers_rgb", field),
         skin_rgb=_optional_colour(reader, data, "skin_rgb", field))
@@ -291,7 +302,8 @@ def world_to_data(world: World) -> dict:
         item: dict = {"name": person.name, "role": person.role,
                       "position_ned": ne(person.position_ned),
                       "heading_deg": round(math.degrees(person.heading_rad), 2),
-                      "height_m": round(person.height_m, 3)}
+                      "height_m": round(person.height_m, 3),
+                      "build": round(person.build, 3), "hair": person.hair}
         if person.moves:
             item.update(path_ned=[ne(p) for p in person.path_ned],
                         speed_mps=round(person.speed_mps, 3), loop=person.loop,

@@ -108,7 +108,9 @@ def test_leaving_the_image_lowers_visible_fraction():
 
 def test_deterministic_by_seed():
     w = world(obstacles=[{"type": "cylinder", "centre_ne": [5, 1], "radius_m": 0.4,
-                          "height_m": 2}], people=[PERSON], environment="outdoor")
+                          "height_m": 2}],
+              occluders=[{"type": "vegetation", "centre_ne": [4, -1.5], "size_m": [1, 1.5, 1]}],
+              people=[dict(PERSON, hair="long", build=1.2)], environment="outdoor")
     pose = level_pose(pitch_down_deg=20)
     a = Renderer(w, SMALL, seed=7).render(pose, 1.0)
     b = Renderer(w, SMALL, seed=7).render(pose, 1.0)

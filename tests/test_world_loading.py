@@ -117,6 +117,10 @@ BAD_CASES = [
      "true or false"),
     ("  north_max: 20\n", "  north_max: -20\n", 4, "arena.north_max", "at least 1 m more"),
     ("home_ned: [1, 0, 0]\n", "", 1, "<top>", "missing required key 'home_ned'"),
+    ("    position_ned: [6, 2]\n", "    position_ned: [6, 2]\n    build: 3\n", 20,
+     "people[0].build", "between"),
+    ("    position_ned: [6, 2]\n", "    position_ned: [6, 2]\n    hair: purple\n", 20,
+     "people[0].hair", "must be one of"),
 ]
 
 
