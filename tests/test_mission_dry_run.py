@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from pymavlink import mavutil
+
+from perception.camera import CameraIntrinsics, camera_pose_from_vehicle
+from sim.render import Renderer
+from sim.world import load_world
 
 from mission.cli import main
 from mission.statuslog import read_tree_log
@@ -79,3 +84,19 @@ def test_search_and_locate_coasts_while_hidden_then_reacquires(tmp_path):
     states = [t["blackboard"]["/targets/victim"]["state"] for t in ticks
               if "/targets/victim" in t["blackboard"] and coasting[0] <= t["tick"] <= coasting[-1]]
     assert "coasting" in states
+    # in the middle of the longest coast the camera really did not see the victim
+    runs = np.split(np.array(coasting), np.flatnonzero(np.diff(coasting) > 1) + 1)
+    middle_tick = int(max(runs, key=len)[len(max(runs, key=len)) // 2])
+    assert victim_visible_fraction(ticks, middle_tick) < 0.3
+
+
+def victim_visible_fraction(ticks: list[dict], tick: int) -> float:
+    """How much of the victim the camera saw at ``tick`` (rendered again from the logged pose)."""
+    position_ned, yaw_rad = None, 0.0
+    for line in ticks[:tick + 1]:
+        position_ned = line["blackboard"].get("/vehicle/position_ned", position_ned)
+        yaw_rad = line["blackboard"].get("/vehicle/yaw_rad", yaw_rad)
+    world = load_world("missions/worlds/search_and_locate.yaml")
+    pose = camera_pose_from_vehicle(np.array(position_ned), 0.0, 0.0, yaw_rad)
+    frame = Renderer(world, intrinsics=CameraIntrinsics.d455(160, 120)).render(pose, ticks[tick]["time_s"])
+    return max((p.visible_fraction for p in frame.people if p.role == "victim"), default=0.0)
