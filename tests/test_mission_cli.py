@@ -74,3 +74,19 @@ def _running(tree_log: Path, name: str) -> bool:
             continue  # the line being written
         return any(n["name"] == name and n["status"] == "RUNNING" for n in tick["nodes"])
     return False
+
+
+def test_dry_run_against_an_external_autopilot_with_stock_parameters_is_refused_preflight(tmp_path, capsys):
+    from sim.sitl import SitlAutopilot, SitlConfig
+
+    sitl = SitlAutopilot(listen="tcpin:127.0.0.1:0", speedup=10.0, config=SitlConfig(ekf_ready_s=2.0)).start()
+    try:
+        code = main(["dry-run", MISSION, "--connect", sitl.connect_url, "--quiet", "--camera-size", "160x120",
+                     "--log-dir", str(tmp_path)])
+    finally:
+        sitl.stop()
+    assert code == 1
+    reason = json.loads((tmp_path / "summary.json").read_text())["reason"]
+    assert "FS_GCS_ENABLE" in reason and "RTL_ALT 15 m" in reason
+    assert not sitl.state.armed
+    assert "preflight refused" in capsys.readouterr().out
