@@ -3,6 +3,7 @@ loopback port), failure causes, safety invariants and the CSV / Markdown / PNG r
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import pytest
@@ -23,6 +24,17 @@ safety: {{standoff_m: 1.0, min_battery_pct: 30}}
 steps:
   - takeoff
   - goto: {{site: search_area, via: [[5.0, -0.5]]}}
+  - rtl
+"""
+
+FIND = f"""\
+name: find
+world: {REPO}/missions/worlds/accident_response.yaml
+vehicle: {{altitude_m: 1.5, speed_mps: 0.9}}
+steps:
+  - takeoff
+  - goto: hospital
+  - find: {{role: doctor, near: hospital, timeout_s: 40}}
   - rtl
 """
 
@@ -59,6 +71,21 @@ def test_low_battery_run_returns_home_without_breaking_an_invariant(hop, tmp_pat
     assert result.violations == []
     modes = [mode for _, mode, airborne in read_tlog(Path(result.log_dir) / "telemetry.tlog").modes if airborne]
     assert "RTL" in modes and modes.index("RTL") > modes.index("GUIDED")
+
+
+def test_a_camera_dropout_over_the_search_is_a_perception_loss(tmp_path):
+    mission = tmp_path / "find.yaml"
+    mission.write_text(FIND, encoding="utf-8")
+    (tmp_path / "blind.yaml").write_text("perception: {dropouts_s: [[0, 100000]]}\n", encoding="utf-8")
+    blind = run_one(CampaignConfig(mission, runs=1, faults=str(tmp_path / "blind.yaml"), out_dir=tmp_path,
+                                   speedup=SPEEDUP), 0)
+    assert (blind.outcome, blind.cause) == ("aborted", PERCEPTION_LOSS)
+    assert blind.violations == []
+    log_dir = Path(blind.log_dir)
+    assert json.loads((log_dir / "summary.json").read_text())["frames_perceived"] > 5    # frames came, all dark
+    states = {board.get("/targets/doctor", {}).get("state")
+              for board in (json.loads(line)["blackboard"] for line in open(log_dir / "tree.jsonl"))}
+    assert states <= {None, "unseen"}
 
 
 @pytest.mark.parametrize("summary, cause", [
