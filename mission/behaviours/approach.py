@@ -93,8 +93,12 @@ class ApproachTarget(MissionBehaviour):
                         duration_s=round(plan.duration_s, 4))
         # planned from where the vehicle was: fly on from where it is now
         waypoints_ned = continue_from(self.position_ned(), plan.waypoints_ned[1:])
+        settled_near = (self.settling and self.final_ned is not None
+                        and horizontal_distance_m(waypoints_ned[-1], self.final_ned) < SETTLE_DISTANCE_M)
         self.final_ned = waypoints_ned[-1]
         self.final_yaw_rad = yaw_towards_rad(waypoints_ned[0], goal_ned)
+        if settled_near:  # the new end is close by: keep settling on it rather than stream again
+            return
         self.settling = False
         self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, yaw_rad=self.final_yaw_rad)
 
