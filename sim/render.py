@@ -101,6 +101,8 @@ class Renderer:
         v = (np.arange(k.height, dtype=np.float32) + 0.5 - k.cy) / k.fy
         self._x_cam, self._y_cam = np.meshgrid(u, v)
         self._ray_length = np.sqrt(self._x_cam ** 2 + self._y_cam ** 2 + 1.0)
+        # A floor pixel's width is depth × this / |ray's down component|.
+        self._floor_footprint_gain = (self._ray_length ** 2 / k.fx).astype(np.float32)
         radius = np.hypot(self._x_cam * k.fx, self._y_cam * k.fy) / k.width
         vignette = (1.0 - 0.35 * radius ** 2)[..., None]
         # Exposure, light colour and vignetting in one gain; sensor grain as one offset (0..255).
@@ -269,8 +271,7 @@ class Renderer:
                      on_floor: np.ndarray, view: CameraPose, t_s: float) -> None:
         # A pixel's width on the floor grows with distance and with how obliquely it looks.
         with np.errstate(invalid="ignore"):
-            footprint = zbuf * self._ray_length ** 2 / (self.intrinsics.fx
-                                                        * np.maximum(np.abs(rays.dz), 0.05))
+            footprint = zbuf * self._floor_footprint_gain / np.maximum(np.abs(rays.dz), 0.05)
         self._floor.draw(image, on_floor, footprint, self.intrinsics, view)
         # People's shadows move: darken the floor near each person, in that patch of image only.
         for feet_ne, tip_ne in self._person_shadows.streaks(t_s):

@@ -185,22 +185,26 @@ def sky(noise: NoiseBank, elevation: np.ndarray, azimuth: np.ndarray, horizon_rg
     return colour * (1.0 - cover) + np.float32(0.95) * cover
 
 
-def _triplanar(sample, p: np.ndarray, weights: np.ndarray, texels_per_m: float) -> np.ndarray:
-    """A 2-D texture wrapped on a curved surface: three axis-aligned projections, blended by
-    how much the surface faces each axis, so no side of the shape gets stretched streaks."""
+def _facing_plane(p: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Texture coordinates on a curved surface: each point projected on the axis plane it
+    faces most, so no side of the shape gets stretched streaks (the seams where the plane
+    changes vanish in leafy noise)."""
     x, y, z = p
-    return (weights[0] * sample(y, z, texels_per_m) + weights[1] * sample(z, x, texels_per_m)
-            + weights[2] * sample(x, y, texels_per_m))
+    ax, ay, az = np.abs(normals)
+    faces_x = (ax >= ay) & (ax >= az)
+    faces_y = ~faces_x & (ay >= az)
+    a = np.where(faces_x, y, np.where(faces_y, z, x))
+    b = np.where(faces_x, z, np.where(faces_y, x, y))
+    return a, b
 
 
 def foliage(noise: NoiseBank, p: np.ndarray, normals: np.ndarray,
             base_rgb: np.ndarray) -> np.ndarray:
     """Leafy green at points ``p`` (3×K, normals likewise): light and dark clumps, bright
     leaves, dark gaps."""
-    weights = normals ** 4
-    weights /= weights[0] + weights[1] + weights[2]
-    clumps = _triplanar(noise.coarse_at, p, weights, 18.0)
-    leaves = _triplanar(noise.fine_at, p, weights, 90.0)
+    a, b = _facing_plane(p, normals)
+    clumps = noise.coarse_at(a, b, 18.0)
+    leaves = noise.fine_at(a, b, 90.0)
     light = 0.35 + 0.7 * clumps + 0.5 * leaves
     light = np.where(leaves < 0.12, 0.2, light)[:, None]  # gaps between the leaves
     tint = np.stack([0.85 + 0.35 * leaves, np.ones_like(leaves), 0.8 + 0.3 * clumps], axis=1)
