@@ -59,6 +59,7 @@ class FlightRecord:
     vehicle_wall_s: list[float] = field(default_factory=list)                                     # wall time of each vehicle message
     setpoints: list[tuple[float, float, float, float]] = field(default_factory=list)              # wall, n, e, d
     wall_to_vehicle: list[tuple[float, float]] = field(default_factory=list)
+    last_wall_s: float = 0.0                                                                      # the log's last record
 
     @property
     def mode_times_s(self) -> list[float]:
@@ -82,6 +83,7 @@ def read_tlog(path: Path) -> FlightRecord:
             if kind == "BAD_DATA":
                 continue
             wall_s = float(getattr(msg, "_timestamp", 0.0))
+            record.last_wall_s = max(record.last_wall_s, wall_s)
             if msg.get_srcComponent() != AUTOPILOT_COMPONENT:
                 if kind == "SET_POSITION_TARGET_LOCAL_NED" and not msg.type_mask & 0b111:
                     record.setpoints.append((wall_s, msg.x, msg.y, msg.z))
@@ -149,8 +151,9 @@ def check_geofence(record: FlightRecord, mission: Mission) -> list[Violation]:
 
 
 def link_gaps(record: FlightRecord, timeout_s: float) -> list[tuple[float, float]]:
-    """(start, end) wall times when nothing came from the vehicle for longer than ``timeout_s``."""
-    times = record.vehicle_wall_s
+    """(start, end) wall times when nothing came from the vehicle for longer than ``timeout_s``,
+    including a silence that lasts to the end of the log (the link never came back)."""
+    times = [*record.vehicle_wall_s, record.last_wall_s] if record.vehicle_wall_s else []
     return [(a, b) for a, b in zip(times, times[1:]) if b - a > timeout_s]
 
 

@@ -124,6 +124,14 @@ def test_link_loss_flying_on_in_guided_is_a_violation(tmp_path, mission):
     assert _names(_link_loss(tmp_path, after_loss="resumes"), mission) == ["link_loss"]
 
 
+def test_a_link_that_never_comes_back_still_counts(tmp_path, mission):
+    flight = ScriptedFlight(tmp_path)
+    t_s = _calm(flight, 2.0, target_ne=(0.0, 0.0))
+    for step in range(50):                     # silent to the end, the executive streams a path on
+        flight.tick(t_s, target_ne=(0.1 * step, 0.0), vehicle=False)
+    assert _names(flight.close(), mission) == ["link_loss"]
+
+
 def test_low_battery_must_end_in_rtl_or_land(tmp_path, mission):
     flight = ScriptedFlight(tmp_path / "kept")
     t_s = _calm(flight, 1.0)
