@@ -11,7 +11,7 @@ safety:
   link_timeout_s: 2.0
   # geofence: the world's arena (give north_min_m ... ceiling_m to fence a real flight)
 planner:
-  kind: astar
+  kind: diffusion       # the shipped model; A* on the depth floor replaces a plan that would collide
   replan_period_s: 2.0
 perception:
   detector: oracle

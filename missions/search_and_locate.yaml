@@ -9,7 +9,7 @@ safety:
   standoff_m: 1.0
   min_battery_pct: 30
 planner:
-  kind: astar
+  kind: diffusion       # the shipped model; A* on the depth floor replaces a plan that would collide
   replan_period_s: 2.0
 perception:
   detector: oracle
