@@ -24,13 +24,12 @@ import torch
 from planner.api import Planner
 from planner.astar import path_length
 from planner.dataset import camera_pose_of, load_split, occupancy_grid_of, planner_intrinsics
-from planner.denoisers import TorchDenoiser
 from planner.depth_astar import CameraView, astar_on_depth_px
 from planner.masks import mask_x0
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
 from planner.train import tensors_from_samples
-from planner.weights import DEFAULT_WEIGHTS_PT, load_unet
+from planner.weights import DEFAULT_WEIGHTS_PT
 
 MAX_GAP_PX = 3
 GAP_PROBABILITY = 0.3
@@ -105,20 +104,31 @@ def summarise(result: MethodResult, samples: dict[str, np.ndarray], indices: lis
 
 
 def run_planner(planner: Planner, samples: dict[str, np.ndarray], indices: list[int],
-                timed: bool) -> MethodResult:
-    """Plans for each sample at batch 1 through ``Planner.plan`` (the runtime path)."""
+                timed: bool, with_fallback: bool = False) -> MethodResult:
+    """Plans for each sample at batch 1 through ``Planner.plan`` (the runtime path).
+
+    ``with_fallback`` gives the planner the depth image and the camera, so a plan that the depth
+    shows colliding is replaced by A* on that depth (a fallback plan counts as connected).
+    """
+    intrinsics = planner_intrinsics()
+
+    def plan(i: int):
+        extra = ((samples["depth_m"][i], CameraView(intrinsics, camera_pose_of(samples, i)))
+                 if with_fallback else (None, None))
+        return planner.plan(samples["rgb"][i], samples["start_px"][i], samples["goal_px"][i], *extra)
+
     result = MethodResult([], [], [], [])
     if timed and indices:  # the first calls pay for allocation and kernel selection
         for _ in range(WARM_UP_PLANS):
-            planner.plan(samples["rgb"][indices[0]], samples["start_px"][indices[0]], samples["goal_px"][indices[0]])
+            plan(indices[0])
     for i in indices:
         began = time.perf_counter()
-        plan = planner.plan(samples["rgb"][i], samples["start_px"][i], samples["goal_px"][i])
+        made = plan(i)
         if timed:
             result.seconds.append(time.perf_counter() - began)
-        result.masks.append(plan.mask)
-        result.paths_px.append(plan.path_px)
-        result.connected.append(connected_along(plan.mask[2], plan.path_px))
+        result.masks.append(made.mask)
+        result.paths_px.append(made.path_px)
+        result.connected.append(made.source == "astar" or connected_along(made.mask[2], made.path_px))
     return result
 
 
@@ -141,26 +151,31 @@ def run_drawn(samples: dict[str, np.ndarray], indices: list[int],
     return result
 
 
-def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: int = 4,
+def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: tuple[int, ...] = (4,),
              ddpm_subset: int = 50, limit: int | None = None, threads: int = 2, seed: int = 0,
              progress: Callable[[str], None] = lambda _: None) -> dict:
-    """All metrics as a JSON-ready dict."""
+    """All metrics as a JSON-ready dict; the first of ``ddim_steps`` is also compared with DDPM."""
     torch.set_num_threads(threads)
     samples = load_split(Path(data_dir), "test", limit)
     indices = list(range(len(samples["start_px"])))
     intrinsics = planner_intrinsics()
     methods: dict[str, dict] = {}
 
-    progress(f"diffusion, DDIM {ddim_steps} steps (ONNX on OpenCV dnn)")
-    fast = Planner.from_weights("onnx", weights_pt, steps=ddim_steps, seed=seed)
-    methods[f"diffusion_ddim{ddim_steps}"] = summarise(run_planner(fast, samples, indices, True), samples, indices)
+    for steps in ddim_steps:
+        progress(f"diffusion, DDIM {steps} steps (ONNX on OpenCV dnn)")
+        planner = Planner.from_weights("onnx", weights_pt, steps=steps, seed=seed)
+        methods[f"diffusion_ddim{steps}"] = summarise(run_planner(planner, samples, indices, True), samples, indices)
+    fast = Planner.from_weights("onnx", weights_pt, steps=ddim_steps[0], seed=seed)
+    progress(f"diffusion, DDIM {ddim_steps[0]} steps, A* fallback on the depth image")
+    methods[f"diffusion_ddim{ddim_steps[0]}_with_fallback"] = summarise(
+        run_planner(fast, samples, indices, True, with_fallback=True), samples, indices)
 
     subset = indices[:ddpm_subset]
-    progress(f"diffusion, DDPM all steps, first {len(subset)} samples (torch)")
-    model, num_steps = load_unet(weights_pt)
-    slow = Planner(TorchDenoiser(model, num_steps), num_steps, steps=None, seed=seed)
-    methods[f"diffusion_ddpm{num_steps}"] = summarise(run_planner(slow, samples, subset, True), samples, subset)
-    methods[f"diffusion_ddim{ddim_steps}_on_ddpm_subset"] = summarise(
+    progress(f"diffusion, DDPM all steps, first {len(subset)} samples (ONNX on OpenCV dnn)")
+    slow = Planner.from_weights("onnx", weights_pt, steps=None, seed=seed)
+    methods[f"diffusion_ddpm{slow.schedule.num_steps}"] = summarise(
+        run_planner(slow, samples, subset, True), samples, subset)
+    methods[f"diffusion_ddim{ddim_steps[0]}_on_ddpm_subset"] = summarise(
         run_planner(fast, samples, subset, False), samples, subset)
 
     progress("baselines")
@@ -175,7 +190,7 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
             samples["depth_m"][i], CameraView(intrinsics, camera_pose_of(samples, i)),
             samples["start_px"][i], samples["goal_px"][i], 0.3, 0.1), True), samples, indices)
     return {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()}, {threads} CPU threads",
-            "test_samples": len(indices), "ddim_steps": ddim_steps, "weights": str(weights_pt),
+            "test_samples": len(indices), "ddim_steps": list(ddim_steps), "weights": str(weights_pt),
             "methods": methods}
 
 

@@ -38,7 +38,7 @@ from planner.weights import save_inference_weights
 log = logging.getLogger(__name__)
 
 TRAJECTORY_FOREGROUND_WEIGHT = 3.0
-VALIDATION_SAMPLES = 200
+VALIDATION_SAMPLES = 100
 
 
 @dataclass(frozen=True)

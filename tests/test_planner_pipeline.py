@@ -94,7 +94,8 @@ def test_evaluate_json_reports_every_metric(tiny_run, tiny_data):
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
     assert report["test_samples"] == 4
-    assert {"diffusion_ddim2", "diffusion_ddpm10", "all_zeros", "straight_line", "astar_on_depth"} <= set(report["methods"])
+    assert {"diffusion_ddim2", "diffusion_ddim2_with_fallback", "diffusion_ddpm10", "all_zeros", "straight_line",
+            "astar_on_depth"} <= set(report["methods"])
     for metrics in report["methods"].values():
         assert {"mask_mse", "mask_rmse", "trajectory_iou", "start_error_px", "goal_error_px", "success_rate",
                 "length_ratio_mean", "latency_ms_mean"} <= set(metrics)

@@ -13,7 +13,7 @@ HELP = "mask MSE, trajectory IoU, success, path length and latency of the planne
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, required=True, help="folder written by 'humandiffusion dataset'")
     parser.add_argument("--weights", type=Path, help="planner weights .pt (default: the shipped ones)")
-    parser.add_argument("--steps", type=int, default=4, help="DDIM steps of the fast sampler")
+    parser.add_argument("--steps", default="4", help="DDIM steps of the fast sampler; a comma list compares several")
     parser.add_argument("--ddpm-subset", type=int, default=50, help="test samples to run full DDPM on")
     parser.add_argument("--limit", type=int, help="use only the first N test samples")
     parser.add_argument("--threads", type=int, default=2)
@@ -26,9 +26,13 @@ def run(args: argparse.Namespace) -> int:
     from planner.evaluate import evaluate, markdown_table
     from planner.weights import DEFAULT_WEIGHTS_PT
 
-    if args.steps < 1:
-        raise InputError("must be at least 1", field="--steps")
-    report = evaluate(args.data, args.weights or DEFAULT_WEIGHTS_PT, ddim_steps=args.steps,
+    try:
+        steps = tuple(int(part) for part in args.steps.split(","))
+    except ValueError:
+        raise InputError(f"expected step counts like 4 or 2,4,8, got {args.steps!r}", field="--steps") from None
+    if min(steps) < 1:
+        raise InputError("step counts must be at least 1", field="--steps")
+    report = evaluate(args.data, args.weights or DEFAULT_WEIGHTS_PT, ddim_steps=steps,
                       ddpm_subset=args.ddpm_subset, limit=args.limit, threads=args.threads,
                       progress=lambda line: print(line, file=sys.stderr))
     if args.json:
