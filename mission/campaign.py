@@ -19,7 +19,7 @@ import multiprocessing
 import shutil
 import time
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Iterable
@@ -56,6 +56,7 @@ class CampaignConfig:
     first_seed: int = 0
     keep_logs: str = "failed"
     max_duration_s: float = 1800.0
+    max_wall_s: float | None = None      # stop starting runs after this many wall seconds
 
 
 @dataclass
@@ -140,16 +141,24 @@ def run_campaign(config: CampaignConfig, progress: bool = True) -> list[RunResul
 
     seeds = range(config.first_seed, config.first_seed + config.runs)
     results: list[RunResult] = []
+    began = time.monotonic()
     # Fresh interpreters: the SITL and the executive run threads, which fork would not carry.
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=config.jobs, mp_context=context) as pool, \
             tqdm(total=config.runs, desc="campaign", unit="run", disable=not progress) as bar:
-        futures = [pool.submit(run_one, config, seed) for seed in seeds]
-        for future in as_completed(futures):
-            result = future.result()
-            results.append(result)
-            bar.set_postfix(ok=sum(r.succeeded for r in results), failed=sum(not r.succeeded for r in results))
-            bar.update()
+        pending = {pool.submit(run_one, config, seed) for seed in seeds}
+        while pending:
+            done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+            for future in done:
+                results.append(future.result())
+                bar.set_postfix(ok=sum(r.succeeded for r in results), failed=sum(not r.succeeded for r in results))
+                bar.update()
+            if config.max_wall_s is not None and time.monotonic() - began > config.max_wall_s:
+                # Out of time: runs not started are dropped, the ones in flight are finished.
+                not_started = {future for future in pending if future.cancel()}
+                if not_started:
+                    log.warning("campaign out of time: %d runs not started", len(not_started))
+                pending -= not_started
     return sorted(results, key=lambda r: r.seed)
 
 
@@ -163,6 +172,7 @@ def aggregate(results: list[RunResult]) -> dict:
     times = np.array([r.duration_s for r in successes]) if successes else np.array([np.nan])
     return {
         "runs": runs,
+        "seeds": [min(r.seed for r in results), max(r.seed for r in results)] if results else [],
         "successes": len(successes),
         "success_rate": len(successes) / runs if runs else float("nan"),
         "failures_by_cause": {cause: causes[cause] for cause in CAUSES if causes[cause]},
@@ -200,7 +210,7 @@ def markdown_table(config: CampaignConfig, totals: dict) -> str:
     rows = [
         ("mission", f"`{config.mission_path}`"),
         ("fault profile", f"`{config.faults}`"),
-        ("runs (seeds)", f"{totals['runs']} ({config.first_seed}..{config.first_seed + totals['runs'] - 1})"),
+        ("runs (seeds)", f"{totals['runs']} of {config.runs} asked ({'..'.join(map(str, totals['seeds']))})"),
         ("success rate", f"{100 * totals['success_rate']:.1f}% ({totals['successes']}/{totals['runs']})"),
     ]
     for cause in CAUSES:

@@ -63,6 +63,16 @@ def test_two_runs_in_parallel_processes_write_every_result(hop, tmp_path):
         assert not (Path(row["log_dir"]) / "telemetry.tlog").exists()
 
 
+def test_out_of_wall_time_the_runs_flown_are_the_result(hop, tmp_path):
+    config = CampaignConfig(hop, runs=6, faults="none", jobs=1, out_dir=tmp_path, speedup=SPEEDUP, max_wall_s=1.0)
+    results = run_campaign(config, progress=False)
+    assert 1 <= len(results) < 6 and [r.seed for r in results] == list(range(len(results)))
+    totals = write_results(config, results, wall_s=1.0)
+    assert f"| runs (seeds) | {len(results)} of 6 asked (0..{len(results) - 1}) |" in (
+        tmp_path / "campaign.md").read_text(encoding="utf-8")
+    assert totals["runs"] == len(results)
+
+
 def test_low_battery_run_returns_home_without_breaking_an_invariant(hop, tmp_path):
     hop.write_text(HOP + "faults:\n  battery: {capacity_mah: 250}\n", encoding="utf-8")
     config = CampaignConfig(hop, runs=1, faults="mission", out_dir=tmp_path, speedup=SPEEDUP)
@@ -124,6 +134,7 @@ def test_aggregate_counts_causes_and_violations():
     (["--faults", "no-such-profile.yaml"], "--faults"),
     (["--runs", "many"], "invalid int value"),
     (["--keep-logs", "some"], "invalid choice"),
+    (["--max-wall", "0"], "--max-wall"),
 ])
 def test_bad_arguments_exit_2_with_one_line(hop, capsys, argv, says):
     try:

@@ -33,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="keep tree.jsonl and telemetry.tlog of all runs, failed ones only (default) or none")
     parser.add_argument("--max-duration", type=float, default=1800.0,
                         help="simulated seconds a run may take before it is stopped (default 1800)")
+    parser.add_argument("--max-wall", type=float, metavar="S",
+                        help="wall seconds after which no new run starts (the table counts the runs flown)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -47,6 +49,8 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise InputError(f"must be from 0 to {2**31 - MAX_RUNS}, not {args.first_seed}", field="--first-seed")
     if not 10 <= args.max_duration <= 86_400:
         raise InputError(f"must be from 10 to 86400 s, not {args.max_duration:g}", field="--max-duration")
+    if args.max_wall is not None and not 1 <= args.max_wall <= 7 * 86_400:
+        raise InputError(f"must be from 1 to 604800 s, not {args.max_wall:g}", field="--max-wall")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -62,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"campaign-{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     config = CampaignConfig(mission_path=Path(args.mission), runs=args.runs, faults=args.faults, jobs=args.jobs,
                             out_dir=out, speedup=args.speedup, first_seed=args.first_seed,
-                            keep_logs=args.keep_logs, max_duration_s=args.max_duration)
+                            keep_logs=args.keep_logs, max_duration_s=args.max_duration, max_wall_s=args.max_wall)
     began = time.monotonic()
     results = run_campaign(config, progress=not args.quiet)
     totals = write_results(config, results, time.monotonic() - began)
