@@ -31,6 +31,8 @@ ROLES = ("doctor", "victim", "bystander")
 _SITE_CLEARANCE_M = 0.8
 _PERSON_CLEARANCE_M = PERSON_RADIUS_M + 0.1
 _ATTEMPTS = 200
+# Share of the standing-still victims drawn lying on the floor instead.
+_LYING_VICTIM_PROBABILITY = 0.3
 
 
 class _Layout:
@@ -51,6 +53,13 @@ class _Layout:
         a = self.arena
         return np.array([self.rng.uniform(a["north_min"] + margin_m, a["north_max"] - margin_m),
                          self.rng.uniform(a["east_min"] + margin_m, a["east_max"] - margin_m)])
+
+    def arena_contains(self, points_ne: np.ndarray, margin_m: float) -> np.ndarray:
+        a = self.arena
+        return ((points_ne[:, 0] >= a["north_min"] + margin_m)
+                & (points_ne[:, 0] <= a["north_max"] - margin_m)
+                & (points_ne[:, 1] >= a["east_min"] + margin_m)
+                & (points_ne[:, 1] <= a["east_max"] - margin_m))
 
     def clearance_m(self, points_ne: np.ndarray, include_hills: bool = False) -> float:
         shapes = self.shapes + (self.hills if include_hills else [])
@@ -173,6 +182,12 @@ def _people(layout: _Layout, count: int) -> list[dict]:
                 person.update(path_ned=path, speed_mps=round(float(rng.uniform(0.2, 0.9)), 2),
                               loop=bool(closes and rng.random() < 0.5),
                               start_s=round(float(rng.uniform(0.0, 20.0)), 1))
+        elif role == "victim" and rng.random() < _LYING_VICTIM_PROBABILITY:
+            heading = math.radians(person["heading_deg"])
+            half = 0.5 * person["height_m"] * np.array([math.cos(heading), math.sin(heading)])
+            if _segment_clear(layout, start - half, start + half) and np.all(
+                    layout.arena_contains(np.stack([start - half, start + half]), 0.3)):
+                person["posture"] = "lying"
         for key in ("shirt_rgb", "trousers_rgb"):
             rgb = layout.colour(0.3)
             if rgb:

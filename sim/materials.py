@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.rows import middle_of_three, normalise3
+from sim.rows import dot3, middle_of_three, normalise3
 from sim.textures import NoiseBank, foliage, grass
 
 
@@ -67,20 +67,26 @@ class PaintedMaterial(Material):
 
 
 class BandedMaterial(Material):
-    """Colour by height above the floor: ``bands`` are (top_height_m, rgb), lowest first.
+    """Colour by height along a body: ``bands`` are (top_height_m, rgb), lowest first, with
+    heights measured from ``feet_ned`` along the body's ``up_ned`` (the world's up for someone
+    standing, along the floor for someone lying).
 
     Used for limbs and bodies: shoes under trousers, hands at the end of sleeves.
     """
 
-    def __init__(self, bands: list[tuple[float, np.ndarray]], cloth: float = 0.12) -> None:
+    def __init__(self, bands: list[tuple[float, np.ndarray]], feet_ned: np.ndarray,
+                 up_ned: np.ndarray, cloth: float = 0.12) -> None:
         super().__init__(bands[-1][1])
         self.tops_m = np.array([top for top, _ in bands], dtype=np.float32)
         self.colours = np.array([rgb for _, rgb in bands], dtype=np.float32)
+        self.feet_ned = np.asarray(feet_ned, dtype=np.float32)[:, None]
+        self.up_ned = np.asarray(up_ned, dtype=np.float32)
         self.cloth = cloth
 
     def albedo(self, hits: SurfaceHits, noise: NoiseBank) -> np.ndarray:
         p = hits.p_world
-        band = np.minimum(np.searchsorted(self.tops_m, -p[2]), len(self.tops_m) - 1)
+        height = dot3(p - self.feet_ned, self.up_ned)
+        band = np.minimum(np.searchsorted(self.tops_m, height), len(self.tops_m) - 1)
         folds = 1.0 - self.cloth / 2 + self.cloth * noise.coarse_at(p[0] + p[1], p[2], 25.0)
         return self.colours[band] * folds[:, None]
 

@@ -9,8 +9,8 @@ columns = east). A cell is occupied when its centre lies within the inflation di
 - an occluder whose top reaches above ``flight_altitude_m - inflate_obstacles_m``. Lower
   occluders (a hedge or a mound below the flight altitude, with the clearance to spare) are
   free: they hide people from the camera but the vehicle flies over them;
-- a person's body disc (radius ``person_radius_m``) grown by ``inflate_people_m``, with each
-  person where they stand at ``t_s``.
+- a person's body footprint (a disc of ``PERSON_RADIUS_M``, swept feet to head for someone
+  lying) grown by ``inflate_people_m``, with each person where they are at ``t_s``.
 """
 from __future__ import annotations
 
@@ -61,8 +61,7 @@ class OccupancyGrid:
 
 def build_occupancy_grid(world: "World", resolution_m: float, inflate_obstacles_m: float,
                          inflate_people_m: float = 0.0, t_s: float = 0.0,
-                         flight_altitude_m: float = 1.5,
-                         person_radius_m: float = 0.25) -> OccupancyGrid:
+                         flight_altitude_m: float = 1.5) -> OccupancyGrid:
     """Rasterise ``world`` onto a floor grid (see the module docstring for what blocks a cell)."""
     if resolution_m <= 0.0:
         raise ValueError("resolution_m must be positive")
@@ -88,7 +87,5 @@ def build_occupancy_grid(world: "World", resolution_m: float, inflate_obstacles_
     for shape in blocking:
         occupied |= shape.footprint_distance_m(centres_ne) <= inflate_obstacles_m
     for person in world.people:
-        feet_ne = person.position_at(t_s)[:2]
-        distance = np.linalg.norm(centres_ne - feet_ne, axis=-1)
-        occupied |= distance <= person_radius_m + inflate_people_m
+        occupied |= person.footprint_distance_m(centres_ne, t_s) <= inflate_people_m
     return OccupancyGrid(occupied, origin_ne, float(resolution_m))

@@ -147,66 +147,87 @@ def _occluder_primitive(occluder: Occluder, index: int, seed: int,
 
 def person_primitives(person: Person, state: PersonState, looks: PersonLooks,
                       owner: int) -> list[Primitive]:
-    """A person as capsules and spheres in their body frame: legs, torso, arms, neck, head
-    (and long hair for some), at human proportions of their height, widened by their build."""
+    """A person as capsules and spheres: legs, shoes, torso, arms, neck, head (and long hair
+    for some), at human proportions of their height, widened by their build; standing, or
+    lying on their back with the head towards their heading."""
     h = person.height_m
     w = h * looks.build      # lateral sizes scale with the build
     heading = state.heading_rad
     forward = np.array([math.cos(heading), math.sin(heading), 0.0])
     right = np.array([-math.sin(heading), math.cos(heading), 0.0])
     up = np.array([0.0, 0.0, -1.0])
-    feet = state.position_ned
+    lying = person.posture == "lying"
+    # The body is built standing with its feet here; a lying one is then turned about them.
+    feet = state.position_ned - 0.5 * h * forward if lying else state.position_ned
+    lift = 0.066 * w   # raises a lying body by half its torso depth, so its back is on the floor
+    body_feet, body_up = (feet + lift * up, forward) if lying else (feet, up)
     swing = (_LEG_SWING_RAD * math.sin(2.0 * math.pi * state.walked_m / _STRIDE_CYCLE_M)
              if state.walking else 0.0)
 
     def at(fwd: float, side: float, height: float) -> np.ndarray:
         return feet + fwd * forward + side * right + height * up
 
+    def banded(bands: list[tuple[float, np.ndarray]]) -> BandedMaterial:
+        return BandedMaterial(bands, body_feet, body_up)
+
     identity = np.eye(3)
     origin = np.zeros(3)
     leg_r, arm_r = 0.042 * w, 0.03 * w
     hip_h, shoulder_h = 0.50 * h, 0.805 * h
-    shoe_top = 0.07 * h
-    legs = BandedMaterial([(shoe_top, looks.shoes), (h, looks.trousers)])
-    arms = BandedMaterial([(0.5 * h, looks.skin), (h, looks.shirt)])
+    legs = banded([(0.07 * h, looks.shoes), (h, looks.trousers)])
+    arms = banded([(0.5 * h, looks.skin), (h, looks.shirt)])
     parts: list[Primitive] = []
     for side, phase in ((-1.0, 1.0), (1.0, -1.0)):
         angle = phase * swing
-        leg_len = hip_h - leg_r
         hip = at(0.0, side * 0.055 * w, hip_h)
-        ankle = hip + leg_len * (math.sin(angle) * forward - math.cos(angle) * up)
+        ankle = hip + (hip_h - leg_r) * (math.sin(angle) * forward - math.cos(angle) * up)
         parts.append(Primitive("capsule", identity, origin, (hip, ankle, leg_r), legs, owner))
         toe = ankle + 0.09 * h * forward
         parts.append(Primitive("capsule", identity, origin, (ankle, toe, 0.026 * h),
                                Material(looks.shoes), owner))
         shoulder = at(0.0, side * 0.125 * w, shoulder_h - arm_r)
-        arm_len = 0.32 * h
         arm_angle = -0.8 * angle
-        hand = (shoulder + arm_len * (math.sin(arm_angle) * forward - math.cos(arm_angle) * up)
+        hand = (shoulder + 0.32 * h * (math.sin(arm_angle) * forward - math.cos(arm_angle) * up)
                 + side * 0.02 * h * right)
         parts.append(Primitive("capsule", identity, origin, (shoulder, hand, arm_r), arms, owner))
 
     # The torso is a capsule squashed front to back, in the body frame (x fwd, y right, z up).
     body_from_world = np.array([forward, right, up])
-    torso_scale = np.array([0.62, 1.0, 1.0])
     torso_r = 0.105 * w
-    torso = Primitive("capsule", np.diag(1.0 / torso_scale) @ body_from_world, feet,
-                      (np.array([0.0, 0.0, 0.58 * h]),
-                       np.array([0.0, 0.0, shoulder_h - 0.9 * torso_r]), torso_r),
-                      BandedMaterial([(0.505 * h, looks.trousers), (h, looks.shirt)]), owner)
-    parts.append(torso)
-    neck_bottom, neck_top = at(0.0, 0.0, 0.80 * h), at(0.0, 0.0, 0.88 * h)
-    parts.append(Primitive("capsule", identity, origin, (neck_bottom, neck_top, 0.032 * h),
+    parts.append(Primitive("capsule", np.diag([1.0 / 0.62, 1.0, 1.0]) @ body_from_world, feet,
+                           (np.array([0.0, 0.0, 0.58 * h]),
+                            np.array([0.0, 0.0, shoulder_h - 0.9 * torso_r]), torso_r),
+                           banded([(0.505 * h, looks.trousers), (h, looks.shirt)]), owner))
+    parts.append(Primitive("capsule", identity, origin,
+                           (at(0.0, 0.0, 0.80 * h), at(0.0, 0.0, 0.88 * h), 0.032 * h),
                            Material(looks.skin * 0.92), owner))
     head_semi = np.array([0.062, 0.056, 0.07]) * h
     head_centre = at(0.01 * h, 0.0, h - head_semi[2])
     parts.append(Primitive("sphere", np.diag(1.0 / head_semi) @ body_from_world, head_centre,
-                           (1.0,), HeadMaterial(looks.skin, looks.hair, hairline=0.45),
-                           owner))
+                           (1.0,), HeadMaterial(looks.skin, looks.hair, hairline=0.45), owner))
     if looks.long_hair:
         # Hair falling behind the head to the shoulders: a flattened ellipsoid at the back.
         hair_semi = np.array([0.045, 0.07, 0.1]) * h
         hair_centre = head_centre - 0.03 * h * forward - 0.06 * h * up
         parts.append(Primitive("sphere", np.diag(1.0 / hair_semi) @ body_from_world,
                                hair_centre, (1.0,), Material(looks.hair), owner))
+    if lying:
+        # On the back: the body's up turns to the heading and its front to the sky.
+        turn = np.outer(forward, up) + np.outer(up, forward) - np.outer(right, right)
+        parts = [_turned(part, turn, feet, lift * up) for part in parts]
     return parts
+
+
+def _turned(part: Primitive, turn: np.ndarray, pivot_ned: np.ndarray,
+            shift_ned: np.ndarray) -> Primitive:
+    """``part`` rotated by ``turn`` about ``pivot_ned``, then moved by ``shift_ned``."""
+    def move(point: np.ndarray) -> np.ndarray:
+        return pivot_ned + turn @ (point - pivot_ned) + shift_ned
+
+    in_world = not part.centre_ned.any() and np.array_equal(part.local_from_world, np.eye(3))
+    if part.shape == "capsule" and in_world:
+        a_end, b_end, radius = part.params
+        return Primitive("capsule", part.local_from_world, part.centre_ned,
+                         (move(a_end), move(b_end), radius), part.material, part.owner)
+    return Primitive(part.shape, part.local_from_world @ turn.T, move(part.centre_ned),
+                     part.params, part.material, part.owner)

@@ -84,7 +84,9 @@ class PersonShadows:
         out = []
         for person in self.people:
             feet = person.position_at(t_s)[:2]
-            out.append((feet, feet + self._streak_per_m * person.height_m))
+            # Someone lying casts a short shadow: their body is a hand's breadth high.
+            height = 0.25 if person.posture == "lying" else person.height_m
+            out.append((feet, feet + self._streak_per_m * height))
         return out
 
     @staticmethod

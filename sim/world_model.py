@@ -156,6 +156,8 @@ class Person:
     at the end the person stops, or with ``loop`` walks back to the start and goes round again.
     ``heading_rad`` is the facing (yaw, 0 = north) while standing before the walk or with no path.
     ``build`` scales the body's width (1 = average), ``hair`` is ``short`` or ``long``.
+    A ``lying`` person (on their back, never walking) has ``position_ned`` at the hips and the
+    head towards ``heading_rad``; a standing one has it between the feet.
     """
 
     name: str
@@ -169,6 +171,7 @@ class Person:
     height_m: float = 1.75
     build: float = 1.0
     hair: str = "short"
+    posture: str = "standing"
     shirt_rgb: Rgb | None = None
     trousers_rgb: Rgb | None = None
     skin_rgb: Rgb | None = None
@@ -215,8 +218,31 @@ class Person:
     def position_at(self, t_s: float) -> np.ndarray:
         return self.state_at(t_s).position_ned
 
+    def body_axis_ne(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """The floor segment (two north, east points) the body covers: one point when
+        standing, feet to head when lying."""
+        state = self.state_at(t_s)
+        centre = state.position_ned[:2]
+        if self.posture != "lying":
+            return centre, centre
+        half = 0.47 * self.height_m * np.array([math.cos(state.heading_rad),
+                                                math.sin(state.heading_rad)])
+        return centre - half, centre + half
+
+    def footprint_distance_m(self, points_ne: np.ndarray, t_s: float) -> np.ndarray:
+        """Horizontal distance from each point to the body's footprint (negative inside): a
+        disc of ``PERSON_RADIUS_M`` when standing, that disc swept feet to head when lying."""
+        a, b = self.body_axis_ne(t_s)
+        q = np.asarray(points_ne, dtype=float) - a
+        axis = b - a
+        length_sq = float(axis @ axis)
+        along = np.zeros(q.shape[:-1]) if length_sq == 0.0 else np.clip(q @ axis / length_sq,
+                                                                          0.0, 1.0)
+        return np.linalg.norm(q - along[..., None] * axis, axis=-1) - PERSON_RADIUS_M
+
 
 HAIR_STYLES = ("short", "long")
+POSTURES = ("standing", "lying")
 ENVIRONMENTS = ("indoor", "outdoor")
 FLOORS = ("tiles", "concrete", "wood", "grass")
 
@@ -253,4 +279,4 @@ class World:
                        flight_altitude_m: float = 1.5) -> OccupancyGrid:
         """The metric floor grid for planning at ``flight_altitude_m`` (see :mod:`sim.occupancy`)."""
         return build_occupancy_grid(self, resolution_m, inflate_obstacles_m, inflate_people_m,
-                                    t_s, flight_altitude_m, person_radius_m=PERSON_RADIUS_M)
+                                    t_s, flight_altitude_m)

@@ -14,7 +14,7 @@ import numpy as np
 import yaml
 
 from common.yamlsource import LineDict, load_yaml
-from sim.world_model import (ENVIRONMENTS, FLOORS, HAIR_STYLES, OCCLUDER_KINDS,
+from sim.world_model import (ENVIRONMENTS, FLOORS, HAIR_STYLES, OCCLUDER_KINDS, POSTURES,
                              PERSON_RADIUS_M, Arena, BoxObstacle, CylinderObstacle, Obstacle,
                              Occluder, Person, Site, World)
 from sim.yaml_fields import NAME, FieldReader
@@ -26,7 +26,7 @@ _BOX_KEYS = {"type", "centre_ne", "size_m", "yaw_deg", "colour_rgb"}
 _CYLINDER_KEYS = {"type", "centre_ne", "radius_m", "height_m", "colour_rgb"}
 _OCCLUDER_KEYS = {"type", "centre_ne", "size_m", "yaw_deg", "colour_rgb"}
 _PERSON_KEYS = {"name", "role", "position_ned", "heading_deg", "height_m", "build", "hair",
-                "path_ned", "speed_mps", "loop", "start_s", "shirt_rgb", "trousers_rgb",
+                "posture", "path_ned", "speed_mps", "loop", "start_s", "shirt_rgb", "trousers_rgb",
                 "skin_rgb"}
 PERSON_HEIGHT_RANGE_M = (1.0, 2.2)
 PERSON_BUILD_RANGE = (0.8, 1.3)
@@ -196,12 +196,52 @@ def _person(reader: FieldReader, items: list, index: int, arena: Arena, obstacle
     name = reader.text(data, "name", f"{field}.name", name_like=True)
     role = reader.text(data, "role", f"{field}.role", name_like=True)
     position = _feet(reader, data, "position_ned", f"{field}.position_ned", arena)
+    height = _ranged(reader, data, "height_m", field, 1.75, PERSON_HEIGHT_RANGE_M, " m")
+    build = _ranged(reader, data, "build", field, 1.0, PERSON_BUILD_RANGE, "")
+    hair = (reader.text(data, "hair", f"{field}.hair", choices=HAIR_STYLES) if "hair" in data
+            else "short")
+    posture = (reader.text(data, "posture", f"{field}.posture", choices=POSTURES)
+               if "posture" in data else "standing")
+    heading = _heading(reader, data, field)
     hills = tuple(occ for occ in occluders if occ.kind == "hill")
-    _check_clear(reader, data, "position_ned", f"{field}.position_ned", position[None, :2],
-                 obstacles, PERSON_RADIUS_M)
-    _check_clear(reader, data, "position_ned", f"{field}.position_ned", position[None, :2],
-                 hills, 0.0, what="occluders (hill)")
+    body = Person(name=name, role=role, position_ned=position, heading_rad=heading,
+                  height_m=height, posture=posture)
+    lying_axis = body.body_axis_ne(0.0)
+    samples = _segment_samples(*lying_axis)
+    if not np.all(arena.contains_ne(samples)):
+        reader.fail("the lying body reaches outside the arena", data, "position_ned",
+                    f"{field}.position_ned")
+    _check_clear(reader, data, "position_ned", f"{field}.position_ned", samples, obstacles,
+                 PERSON_RADIUS_M)
+    _check_clear(reader, data, "position_ned", f"{field}.position_ned", samples, hills, 0.0,
+                 what="occluders (hill)")
+    path, speed, loop = _walk(reader, data, field, position, arena, obstacles, hills)
+    if posture == "lying" and len(path):
+        reader.fail("a lying person cannot walk a path", data, "path_ned", f"{field}.path_ned")
+    return Person(
+        name=name, role=role, position_ned=position, path_ned=path, speed_mps=speed, loop=loop,
+        start_s=(reader.number(data, "start_s", f"{field}.start_s", minimum=0.0)
+                 if "start_s" in data else 0.0),
+        heading_rad=heading, height_m=height, build=build, hair=hair, posture=posture,
+        shirt_rgb=_optional_colour(reader, data, "shirt_rgb", field),
+        trousers_rgb=_optional_colour(reader, data, "trousers_rgb", field),
+        skin_rgb=_optional_colour(reader, data, "skin_rgb", field))
 
+
+def _ranged(reader: FieldReader, data: dict, key: str, field: str, default: float,
+            bounds: tuple[float, float], unit: str) -> float:
+    if key not in data:
+        return default
+    value = reader.number(data, key, f"{field}.{key}", positive=True)
+    if not bounds[0] <= value <= bounds[1]:
+        reader.fail(f"must be between {bounds[0]:g} and {bounds[1]:g}{unit}, got {value:g}",
+                    data, key, f"{field}.{key}")
+    return value
+
+
+def _walk(reader: FieldReader, data: dict, field: str, position: np.ndarray, arena: Arena,
+          obstacles: tuple, hills: tuple) -> tuple[np.ndarray, float, bool]:
+    """A person's path, speed and loop flag, with every leg kept clear of obstacles."""
     loop = reader.boolean(data, "loop", f"{field}.loop") if "loop" in data else False
     path = np.zeros((0, 3))
     if "path_ned" in data:
@@ -227,30 +267,7 @@ def _person(reader: FieldReader, items: list, index: int, arena: Arena, obstacle
                         f"{field}.speed_mps")
     elif len(path):
         reader.fail("a path_ned needs a speed_mps", data, "path_ned", f"{field}.path_ned")
-    height = 1.75
-    if "height_m" in data:
-        height = reader.number(data, "height_m", f"{field}.height_m", positive=True)
-        low, high = PERSON_HEIGHT_RANGE_M
-        if not low <= height <= high:
-            reader.fail(f"must be between {low:g} and {high:g} m, got {height:g}", data,
-                        "height_m", f"{field}.height_m")
-    build = 1.0
-    if "build" in data:
-        build = reader.number(data, "build", f"{field}.build", positive=True)
-        low, high = PERSON_BUILD_RANGE
-        if not low <= build <= high:
-            reader.fail(f"must be between {low:g} and {high:g}, got {build:g}", data, "build",
-                        f"{field}.build")
-    hair = (reader.text(data, "hair", f"{field}.hair", choices=HAIR_STYLES) if "hair" in data
-            else "short")
-    return Person(
-        name=name, role=role, position_ned=position, path_ned=path, speed_mps=speed, loop=loop,
-        start_s=(reader.number(data, "start_s", f"{field}.start_s", minimum=0.0)
-                 if "start_s" in data else 0.0),
-        heading_rad=_heading(reader, data, field), height_m=height, build=build, hair=hair,
-        shirt_rgb=_optional_colour(reader, data, "shirt_rgb", field),
-        trousers_rgb=_optional_colour(reader, data, "trousers_rgb", field),
-        skin_rgb=_optional_colour(reader, data, "skin_rgb", field))
+    return path, speed, loop
 
 
 def _feet(reader: FieldReader, container: Any, key: Any, field: str, arena: Arena) -> np.ndarray:
@@ -303,7 +320,8 @@ def world_to_data(world: World) -> dict:
                       "position_ned": ne(person.position_ned),
                       "heading_deg": round(math.degrees(person.heading_rad), 2),
                       "height_m": round(person.height_m, 3),
-                      "build": round(person.build, 3), "hair": person.hair}
+                      "build": round(person.build, 3), "hair": person.hair,
+                      "posture": person.posture}
         if person.moves:
             item.update(path_ned=[ne(p) for p in person.path_ned],
                         speed_mps=round(person.speed_mps, 3), loop=person.loop,

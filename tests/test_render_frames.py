@@ -172,3 +172,18 @@ def test_camera_outside_the_arena_still_renders():
     frame = Renderer(world(people=[PERSON]), SMALL, seed=0).render(level_pose(north=-4.0), 0.0)
     assert frame.rgb.shape == (120, 160, 3)
     assert np.all(np.isfinite(frame.depth_m)) and np.all(frame.depth_m >= 0.0)
+
+
+def test_lying_person_is_long_and_low():
+    lying = dict(PERSON, heading_deg=90, posture="lying")        # head to the east
+    renderer = Renderer(world(people=[lying]), CameraIntrinsics.d455(), seed=0)
+    side = renderer.render(level_pose(), 0.0)
+    (box,) = side.people
+    x0, y0, x1, y1 = box.box_xyxy_px
+    assert (x1 - x0) > 3 * (y1 - y0)                    # lying across the view
+    head = world_to_pixel(np.array([[6, 0.8, -0.1]]), CameraIntrinsics.d455(), level_pose())[0][0]
+    feet = world_to_pixel(np.array([[6, -0.8, -0.1]]), CameraIntrinsics.d455(), level_pose())[0][0]
+    assert x0 <= feet[0] < head[0] <= x1
+    # Nothing of the body is higher than about 0.3 m above the floor.
+    top = world_to_pixel(np.array([[6, 0, -0.32]]), CameraIntrinsics.d455(), level_pose())[0][0]
+    assert y0 >= top[1] - 2

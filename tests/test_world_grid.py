@@ -103,3 +103,13 @@ def test_people_inflated_where_they_are_at_that_time():
     assert at_start.is_free_ne(np.array([[2.0, 1.0]]))[0]
     assert not later.is_free_ne(np.array([[2.0, 1.0]]))[0]
     assert later.is_free_ne(np.array([[2.0, 5.0]]))[0]
+
+
+def test_lying_person_footprint_runs_feet_to_head():
+    lying = {"name": "v", "role": "victim", "position_ned": [5, 1.5], "heading_deg": 0,
+             "posture": "lying", "height_m": 1.8}
+    world = parse_world(world_data(people=[lying], obstacles=[]))
+    grid = world.occupancy_grid(0.05, 0.0, inflate_people_m=0.0)
+    free = lambda ne: grid.is_free_ne(np.array([ne]))[0]  # noqa: E731
+    assert not free([5.8, 1.5]) and not free([4.2, 1.5])   # head and feet ends
+    assert free([5.0, 2.0]) and free([6.3, 1.5])

@@ -121,6 +121,12 @@ BAD_CASES = [
      "people[0].build", "between"),
     ("    position_ned: [6, 2]\n", "    position_ned: [6, 2]\n    hair: purple\n", 20,
      "people[0].hair", "must be one of"),
+    ("    position_ned: [6, 2]\n",
+     "    position_ned: [10, 1.6]\n    posture: lying\n    heading_deg: -90\n", 19,
+     "people[0].position_ned", "inside obstacles[0]"),     # standing there is clear
+    ("    position_ned: [6, 2]\n",
+     "    position_ned: [6, 2]\n    posture: lying\n    path_ned: [[3, 2]]\n"
+     "    speed_mps: 1\n", 21, "people[0].path_ned", "cannot walk"),
 ]
 
 
