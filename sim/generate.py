@@ -30,6 +30,8 @@ ROLES = ("doctor", "victim", "bystander")
 # Sites and home keep this far from obstacles so a vehicle can hover there.
 _SITE_CLEARANCE_M = 0.8
 _PERSON_CLEARANCE_M = PERSON_RADIUS_M + 0.1
+# People start at least this far apart (a lying body reaches 0.9 m from its hips).
+_PERSON_SPACING_M = 2.0
 _ATTEMPTS = 200
 # Share of the standing-still victims drawn lying on the floor instead.
 _LYING_VICTIM_PROBABILITY = 0.3
@@ -136,12 +138,16 @@ def random_world(rng: np.random.Generator | int, family: str, name: str | None =
 
 
 def _free_point(layout: _Layout, margin_m: float, clearance_m: float,
-                south_fraction: float = 1.0) -> np.ndarray:
+                south_fraction: float = 1.0, away_from: tuple = ()) -> np.ndarray:
+    """A random point clear of obstacles and hills (and ``_PERSON_SPACING_M`` from the points
+    ``away_from``), in the southern ``south_fraction`` of the arena."""
+    a = layout.arena
     for _ in range(_ATTEMPTS):
         point = layout.random_point(margin_m)
-        a = layout.arena
-        point[0] = a["north_min"] + margin_m + (point[0] - a["north_min"] - margin_m) * south_fraction
-        if layout.clearance_m(point[None, :], include_hills=True) > clearance_m:
+        point[0] = (a["north_min"] + margin_m
+                    + (point[0] - a["north_min"] - margin_m) * south_fraction)
+        spaced = all(np.linalg.norm(point - other) > _PERSON_SPACING_M for other in away_from)
+        if spaced and layout.clearance_m(point[None, :], include_hills=True) > clearance_m:
             return point
     raise RuntimeError("no free place found: the layout is too crowded")
 
@@ -158,7 +164,8 @@ def _people(layout: _Layout, count: int) -> list[dict]:
     roles = list(rng.permutation(ROLES))
     for index in range(count):
         role = str(roles[index]) if index < len(roles) else str(rng.choice(ROLES))
-        start = _free_point(layout, 0.6, _PERSON_CLEARANCE_M)
+        start = _free_point(layout, 0.6, _PERSON_CLEARANCE_M,
+                            away_from=tuple(np.array(p["position_ned"]) for p in people))
         person: dict = {"name": f"{role}{index}", "role": role, "position_ned": _r(start),
                         "heading_deg": round(float(rng.uniform(-180, 180)), 1),
                         "height_m": round(float(rng.uniform(1.55, 1.9)), 3),

@@ -25,6 +25,9 @@ def test_every_family_gives_valid_varied_worlds(family, tmp_path):
                 assert min(o.footprint_distance_m(feet)[0] for o in world.obstacles) \
                     >= PERSON_RADIUS_M if world.obstacles else True
         assert grid.is_free_ne(world.home_ned[None, :2])[0]
+        starts = [p.position_ned[:2] for p in world.people]
+        assert all(np.linalg.norm(a - b) > 2.0 for i, a in enumerate(starts)
+                   for b in starts[i + 1:])
     # What the generator makes survives the trip through a YAML file.
     save_world(worlds[0], tmp_path / "w.yaml")
     assert world_to_data(load_world(tmp_path / "w.yaml"))["obstacles"] == \
