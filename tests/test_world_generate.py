@@ -19,11 +19,12 @@ def test_every_family_gives_valid_varied_worlds(family, tmp_path):
         assert 1 <= len(world.people) <= 4
         grid = world.occupancy_grid(0.1, 0.0)
         for person in world.people:
-            # Everyone stands (and walks) clear of obstacles, whenever one looks.
+            # Everyone stands, lies and walks clear of obstacles, whenever one looks.
             for t in (0.0, 7.0, 30.0):
-                feet = person.position_at(t)[None, :2]
-                assert min(o.footprint_distance_m(feet)[0] for o in world.obstacles) \
-                    >= PERSON_RADIUS_M if world.obstacles else True
+                feet, head = person.body_axis_ne(t)
+                body = feet + np.linspace(0.0, 1.0, 9)[:, None] * (head - feet)
+                for obstacle in world.obstacles:
+                    assert np.all(obstacle.footprint_distance_m(body) >= PERSON_RADIUS_M)
         assert grid.is_free_ne(world.home_ned[None, :2])[0]
         starts = [p.position_ned[:2] for p in world.people]
         assert all(np.linalg.norm(a - b) > 2.0 for i, a in enumerate(starts)
