@@ -56,6 +56,8 @@ def test_family_character():
     walkers = sum(p.moves for s in range(20) for p in random_world(s, "open_room").people)
     statics = sum(not p.moves for s in range(20) for p in random_world(s, "open_room").people)
     assert walkers > 3 and statics > 3
+    postures = {p.posture for s in range(30) for p in random_world(s, "yard").people}
+    assert postures == {"standing", "lying"}
 
 
 def test_unknown_family():
