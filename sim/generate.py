@@ -125,11 +125,11 @@ def random_world(rng: np.random.Generator | int, family: str, name: str | None =
                 "corridor": _corridor, "yard": _yard}
     layout, environment, floor = builders[family](rng)
     home = _free_point(layout, 1.0, _SITE_CLEARANCE_M, south_fraction=0.25)
-    sites = {name_: _free_point(layout, 0.8, _SITE_CLEARANCE_M) for name_ in ("hospital",
-                                                                            "accident")}
+    sites = {site: _free_point(layout, 0.8, _SITE_CLEARANCE_M)
+             for site in ("hospital", "accident")}
     people = _people(layout, int(rng.integers(1, 5)))
     data = {
-        "name": name or f"{family}",
+        "name": name or family,
         "environment": environment, "floor": floor, "arena": layout.arena,
         "home_ned": _r(home), "sites": {k: _r(v) for k, v in sites.items()},
         "obstacles": layout.obstacles, "occluders": layout.occluders, "people": people,
@@ -206,7 +206,7 @@ def _people(layout: _Layout, count: int) -> list[dict]:
 def _room(rng: np.random.Generator, clutter: int) -> tuple[_Layout, str, str]:
     layout = _Layout(rng, rng.uniform(8.0, 30.0), rng.uniform(6.0, 20.0), rng.uniform(2.8, 6.0))
     ceiling = layout.arena["ceiling_m"]
-    # Keep the southern strip clear so home has room.
+    # Nothing within 2 m of the middle of the south wall, where a vehicle most often starts.
     keep = [np.array([0.0, 0.0])]
 
     def furniture(point: np.ndarray) -> None:
