@@ -7,6 +7,7 @@ config, for torch) and ``unet_ema.onnx`` (the same network for ONNX inference), 
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import torch
@@ -53,7 +54,11 @@ def export_onnx(model: ConditionalUNet, path_onnx: Path) -> None:
     example = (torch.zeros(1, MASK_CHANNELS, MASK_SIZE_PX, MASK_SIZE_PX),
                torch.zeros(1, COND_CHANNELS, MASK_SIZE_PX, MASK_SIZE_PX),
                torch.zeros(1, model.config.step_features))
-    # The TorchScript exporter writes a plain opset-17 graph that OpenCV's dnn module reads.
-    torch.onnx.export(model, example, str(path_onnx), input_names=list(ONNX_INPUTS), output_names=["x0"],
-                      opset_version=17, dynamo=False)
+    # The TorchScript exporter writes a plain opset-17 graph that OpenCV's dnn module reads; its
+    # deprecation and tracing notices say nothing about this fixed-shape network.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        torch.onnx.export(model, example, str(path_onnx), input_names=list(ONNX_INPUTS), output_names=["x0"],
+                          opset_version=17, dynamo=False)
     model.train(was_training)
