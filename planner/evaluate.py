@@ -26,9 +26,7 @@ from planner.astar import path_length
 from planner.dataset import camera_pose_of, load_split, occupancy_grid_of, planner_intrinsics
 from planner.depth_astar import CameraView, astar_on_depth_px
 from planner.masks import mask_x0
-from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
-from planner.train import tensors_from_samples
 from planner.weights import DEFAULT_WEIGHTS_PT
 
 MAX_GAP_PX = 3
