@@ -17,7 +17,7 @@ import torch
 
 from planner.denoisers import OnnxDenoiser, TorchDenoiser
 from planner.depth_astar import CameraView, astar_on_grid_px, depth_floor_grid
-from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, mask_x0, resize_rgb, to_diffusion
+from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
 from planner.sampling import Denoiser, ddim_sample, ddpm_sample
@@ -66,8 +66,9 @@ class Planner:
 
     def sample_masks(self, condition: np.ndarray, start_64: np.ndarray, goal_64: np.ndarray) -> np.ndarray:
         """Sampled masks (B×3×64×64 in [0, 1]) for conditions (B×5×64×64) and endpoints (B×2)."""
-        known = np.stack([mask_x0(s, g, np.stack([s, g])) for s, g in zip(start_64, goal_64)])
-        known_x0 = to_diffusion(known)
+        empty = np.zeros((MASK_SIZE_PX, MASK_SIZE_PX), dtype=np.float32)  # not known, never read
+        known_x0 = to_diffusion(np.stack([np.stack([gaussian_blob(s), gaussian_blob(g), empty])
+                                          for s, g in zip(start_64, goal_64)]))
         condition_t = torch.as_tensor(condition, dtype=torch.float32)
         if self.steps is None:
             x0 = ddpm_sample(self.denoiser, self.schedule, condition_t, known_x0, self.generator)
@@ -77,7 +78,11 @@ class Planner:
 
     def plan(self, rgb: np.ndarray, start_px: np.ndarray, goal_px: np.ndarray,
              depth_m: np.ndarray | None = None, view: CameraView | None = None) -> Plan:
-        """A path from ``start_px`` to ``goal_px`` (pixels of ``rgb``, any size)."""
+        """A path from ``start_px`` to ``goal_px`` (pixels of ``rgb``, any size).
+
+        ``depth_m`` (any size) and ``view`` (intrinsics at ``rgb``'s size, the camera pose) turn
+        on the collision check and the A* fallback.
+        """
         began = time.perf_counter()
         height, width = rgb.shape[:2]
         to_64 = np.array([MASK_SIZE_PX / width, MASK_SIZE_PX / height])
