@@ -9,6 +9,7 @@ and cut where it reaches the stand-off circle around the person.
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +41,9 @@ class ApproachPlanner:
         self.kind = kind
         self.intrinsics = intrinsics
         self._diffusion: Any = None
+        # One plan at a time: an approach that was interrupted may still be planning on one
+        # worker when the next asks on another, and the ONNX network is not safe to share.
+        self._lock = threading.Lock()
         if kind == "diffusion":
             from planner.api import Planner
             kwargs = {} if sampling_steps is None else {"steps": sampling_steps}
@@ -47,6 +51,11 @@ class ApproachPlanner:
 
     def plan(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
              altitude_m: float) -> ApproachPlan:
+        with self._lock:
+            return self._plan(frame, vehicle_ned, goal_ned, standoff_m, altitude_m)
+
+    def _plan(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
+              altitude_m: float) -> ApproachPlan:
         from planner.depth_astar import CameraView, astar_on_depth_px
         from planner.project import pixels_to_floor_ned
 
