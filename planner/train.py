@@ -5,7 +5,8 @@ the loss is ``λ_path · MSE(trajectory) + λ_endpoint · ½ (MSE(start) + MSE(g
 weights (λ_path = 1, λ_endpoint = 0.25: the endpoints are inpainted at sampling anyway), a
 per-pixel weight ``1 + TRAJECTORY_FOREGROUND_WEIGHT · target`` inside the trajectory MSE (the
 line covers ~3 % of the image; without it the model learns "empty" first), mirror augmentation
-(a left-right flipped scene is as valid as the original), AdamW with warm-up and cosine decay,
+(a left-right flipped scene is as valid as the original), optional repetition of the detour
+samples, AdamW with warm-up and cosine decay,
 and EMA of the weights (decay 0.999) — the EMA weights are the ones exported.
 
 Runs on CPU or GPU; under ``torchrun`` (``WORLD_SIZE`` > 1) it wraps the model in
@@ -59,6 +60,7 @@ class TrainConfig:
     train_limit: int | None = None
     val_limit: int | None = None
     time_budget_s: float | None = None  # stop (and finish the LR decay) after this much training time
+    detour_repeats: int = 1
     model: UNetConfig = field(default_factory=UNetConfig)
 
 
@@ -159,7 +161,14 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
     torch.manual_seed(config.seed + rank)
     run_dir = Path(config.run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    train_x0, train_cond = tensors_from_samples(load_split(Path(config.data_dir), "train", config.train_limit))
+    train_samples = load_split(Path(config.data_dir), "train", config.train_limit)
+    train_x0, train_cond = tensors_from_samples(train_samples)
+    # Each epoch sees every sample once and each detour (a ground truth that is not one straight
+    # segment) ``detour_repeats`` times: most views have a free straight line, and a model that
+    # only ever draws one scores well on the loss while failing where planning matters.
+    detours = torch.from_numpy(np.flatnonzero(train_samples["path_len"] > 2))
+    pool = torch.cat([torch.arange(len(train_x0))] + [detours] * (config.detour_repeats - 1))
+    del train_samples
     val_x0, val_cond = tensors_from_samples(load_split(Path(config.data_dir), "val", config.val_limit))
     schedule = NoiseSchedule.squared_cosine(config.num_train_steps)
     model = ConditionalUNet(config.model).to(device)
@@ -178,7 +187,7 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
         start_epoch, step, history = state["epoch"], state["step"], state["history"]
         torch.set_rng_state(state["rng"])
     trained = nn.parallel.DistributedDataParallel(model) if world_size > 1 else model
-    per_rank = len(train_x0) // world_size
+    per_rank = len(pool) // world_size
     steps_per_epoch = per_rank // config.batch_size
     total_steps = steps_per_epoch * config.epochs
     # With a time budget, progress is whichever of steps and training time is further along, so
@@ -190,7 +199,7 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             break
         began = time.perf_counter()
         generator = torch.Generator().manual_seed(config.seed * 1000 + epoch)
-        order = torch.randperm(len(train_x0), generator=generator)[rank * per_rank:(rank + 1) * per_rank]
+        order = pool[torch.randperm(len(pool), generator=generator)][rank * per_rank:(rank + 1) * per_rank]
         model.train()
         running = 0.0
         bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{config.epochs}", disable=rank != 0)
