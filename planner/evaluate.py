@@ -67,6 +67,11 @@ def endpoint_error_px(channel: np.ndarray, true_px: np.ndarray) -> float:
     return float(np.hypot(col + 0.5 - true_px[0], row + 0.5 - true_px[1]))
 
 
+def _mean_where(values: list, flags: list[bool], wanted: bool) -> float | None:
+    chosen = [v for v, f in zip(values, flags) if f == wanted]
+    return float(np.mean(chosen)) if chosen else None
+
+
 def summarise(result: MethodResult, samples: dict[str, np.ndarray], indices: list[int]) -> dict:
     """The metrics of one method over samples ``indices``."""
     intrinsics = planner_intrinsics()
@@ -87,6 +92,7 @@ def summarise(result: MethodResult, samples: dict[str, np.ndarray], indices: lis
         success.append(ok)
         if ok:
             ratios.append(path_length(floor_ne) / float(samples["astar_length_m"][i]))
+    straight = [bool(samples["path_len"][i] == 2) for i in indices]
     seconds = np.array(result.seconds) if result.seconds else np.array([np.nan])
     return {
         "samples": len(indices),
@@ -94,6 +100,10 @@ def summarise(result: MethodResult, samples: dict[str, np.ndarray], indices: lis
         "trajectory_iou": float(np.mean(ious)),
         "start_error_px": float(np.mean(start_err)), "goal_error_px": float(np.mean(goal_err)),
         "success_rate": float(np.mean(success)),
+        # Views whose ground truth is one straight segment, and those where it bends round something.
+        "success_rate_straight": _mean_where(success, straight, True),
+        "success_rate_detour": _mean_where(success, straight, False),
+        "trajectory_iou_detour": _mean_where(ious, straight, False),
         "length_ratio_mean": float(np.mean(ratios)) if ratios else None,
         "length_ratio_median": float(np.median(ratios)) if ratios else None,
         "latency_ms_mean": float(np.nanmean(seconds) * 1e3) if result.seconds else None,
@@ -195,12 +205,17 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
 def markdown_table(report: dict) -> str:
     """The report as a Markdown table (one row per method)."""
     header = ("| method | samples | mask MSE | mask RMSE | traj. IoU@0.5 | start err px | goal err px "
-              "| success | length / A* (mean) | ms per plan (mean, p95) |")
+              "| success (straight / detour) | length / A* (mean) | ms per plan (mean, p95) |")
     lines = [header, "|" + "---|" * 10]
     for name, m in report["methods"].items():
         ratio = "—" if m["length_ratio_mean"] is None else f"{m['length_ratio_mean']:.3f}"
         latency = "—" if m["latency_ms_mean"] is None else f"{m['latency_ms_mean']:.1f}, {m['latency_ms_p95']:.1f}"
         lines.append(f"| {name} | {m['samples']} | {m['mask_mse']:.4f} | {m['mask_rmse']:.3f} "
                      f"| {m['trajectory_iou']:.3f} | {m['start_error_px']:.2f} | {m['goal_error_px']:.2f} "
-                     f"| {100 * m['success_rate']:.1f} % | {ratio} | {latency} |")
+                     f"| {100 * m['success_rate']:.1f} % ({_percent(m['success_rate_straight'])} / "
+                     f"{_percent(m['success_rate_detour'])}) | {ratio} | {latency} |")
     return "\n".join(lines)
+
+
+def _percent(value: float | None) -> str:
+    return "—" if value is None else f"{100 * value:.0f} %"
