@@ -13,7 +13,7 @@ HELP = "mask MSE, trajectory IoU, success, path length and latency of the planne
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", type=Path, required=True, help="folder written by 'humandiffusion dataset'")
     parser.add_argument("--weights", type=Path, help="planner weights .pt (default: the shipped ones)")
-    parser.add_argument("--steps", default="4", help="DDIM steps of the fast sampler; a comma list compares several")
+    parser.add_argument("--steps", default="2", help="DDIM steps of the fast sampler; a comma list compares several")
     parser.add_argument("--ddpm-subset", type=int, default=50, help="test samples to run full DDPM on")
     parser.add_argument("--limit", type=int, help="use only the first N test samples")
     parser.add_argument("--threads", type=int, default=2)

@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth", type=Path, help="depth in metres (.npy, any size) to check the plan for collisions")
     parser.add_argument("--start", type=_pixel, required=True, help="start pixel U,V in the image")
     parser.add_argument("--goal", type=_pixel, required=True, help="goal pixel U,V (the person's feet)")
-    parser.add_argument("--steps", type=int, default=4, help="DDIM steps (0: DDPM over all training steps)")
+    parser.add_argument("--steps", type=int, default=2, help="DDIM steps (0: DDPM over all training steps)")
     parser.add_argument("--weights", type=Path, help="planner weights .pt (default: the shipped ones)")
     parser.add_argument("--backend", choices=("onnx", "torch"), default="onnx")
     parser.add_argument("--altitude", type=float, default=2.0, help="camera height above the floor, m (with --depth)")
