@@ -36,6 +36,9 @@ _FORCE_DISARM_MAGIC = 21196          # ArduPilot's param2 for "disarm even when 
 _PARAM_ID_MAX_LEN = 16
 _READER_IDLE_S = 0.05
 _HEARTBEAT_PERIOD_S = 1.0
+# How long a refused take-off retry waits for the climb of an earlier attempt (ArduCopter
+# spools up for about 3.5 s before it leaves the ground).
+TAKEOFF_CLIMB_CONFIRM_S = 5.0
 # Messages the cache reads, and how often (Hz) to ask for each; HOME_POSITION changes rarely.
 _STREAMED_MESSAGES = {
     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: None,
@@ -196,7 +199,14 @@ class VehicleLink:
 
     def takeoff(self, altitude_m: float) -> None:
         """Climb to ``altitude_m`` above home (GUIDED, armed); returns once accepted."""
-        self.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, [0, 0, 0, 0, 0, 0, altitude_m])
+        try:
+            self.command_long(mavlink.MAV_CMD_NAV_TAKEOFF, [0, 0, 0, 0, 0, 0, altitude_m])
+        except CommandRejected:
+            # When the first attempt's ack is lost, the retry reaches a vehicle that is already
+            # taking off, and ArduCopter refuses a take-off once it has left the ground: that
+            # refusal means the first attempt is being flown. Any other refusal leaves it landed.
+            if self._cache.wait_until(_climbing, TAKEOFF_CLIMB_CONFIRM_S) is None:
+                raise
 
     def land(self) -> None:
         """LAND: descend at LAND_SPEED where the vehicle is; ArduCopter disarms after touch-down."""
@@ -388,3 +398,11 @@ class VehicleLink:
         elif not lost and self._link_lost_reported:
             self._link_lost_reported = False
             log.info("%s: link restored", self.url)
+
+
+def _climbing(telemetry: Telemetry) -> bool:
+    """Armed and off the ground: above home by 0.2 m, or rising faster than 0.1 m/s."""
+    if not telemetry.armed or telemetry.home_ned is None:
+        return False
+    height_m = float(telemetry.home_ned[2] - telemetry.position_ned[2])
+    return height_m > 0.2 or float(telemetry.velocity_ned[2]) < -0.1

@@ -119,3 +119,20 @@ def test_a_silent_vehicle_raises_link_loss_within_2_5_s(sitl):
         assert link.link_lost and time.monotonic() - silent_wall < 2.5
     finally:
         link.close()
+
+
+def test_a_refused_takeoff_retry_while_climbing_counts_as_the_first_attempt(sitl):
+    # A lost ack makes the link resend NAV_TAKEOFF; the vehicle, already leaving the ground,
+    # refuses the resend. The link must report the take-off flown, not failed.
+    link = _connected(sitl)
+    try:
+        link.set_mode("GUIDED")
+        with pytest.raises(CommandRejected):
+            link.takeoff(1.5)                  # disarmed: refused, and nothing climbs
+        link.arm()
+        link.takeoff(1.5)
+        wait_sim(sitl, lambda s: s.altitude_m > 0.3, 20.0, "leaving the ground")
+        link.takeoff(1.5)                      # the resend: refused by the vehicle, flown all the same
+        wait_sim(sitl, lambda s: abs(s.altitude_m - 1.5) < 0.1, 20.0, "takeoff altitude")
+    finally:
+        link.close()
