@@ -44,7 +44,7 @@ def test_fs_gcs_enable_5_lands_and_other_systems_do_not_count_as_the_gcs():
         assert sitl.state.mode == "GUIDED" and not sitl.state.gcs_failsafe
         client.set_param("MAV_GCS_SYSID", 255)
         client.heartbeat_on.set()
-        wait_sim(sitl, lambda s: s.sim_time_s > start_s + 10.0, 5.0, "heartbeats seen")
+        wait_sim(sitl, lambda s: s.gcs_heartbeat_age_s < 1.0, 10.0, "heartbeats seen")
         client.heartbeat_on.clear()
         wait_sim(sitl, lambda s: s.mode == "LAND", 10.0, "failsafe LAND")
     finally:
@@ -62,8 +62,9 @@ def test_battery_drains_with_flight_time_and_sag_is_reported():
         assert after.battery_consumed_mah - before.battery_consumed_mah > 150   # ~28 A for 30 s = 233 mAh
         assert after.battery_remaining_pct < before.battery_remaining_pct
         sitl.faults.battery_sag_v = 1.5
-        status = client.wait_message("SYS_STATUS", since=client.count(), timeout_s=2.0)
-        assert status.voltage_battery < (after.battery_voltage_v - 1.0) * 1000
+        # a SYS_STATUS already on its way when the sag began still carries the old voltage
+        client.wait_message("SYS_STATUS", since=client.count(), timeout_s=2.0,
+                            where=lambda m: m.voltage_battery < (after.battery_voltage_v - 1.0) * 1000)
     finally:
         client.close()
         sitl.stop()
