@@ -41,7 +41,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="humandiffusion", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="humandiffusion",
+                     description="Fly, dry-run and inspect search-and-rescue handover missions.")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for module_name in COMMAND_MODULES:
