@@ -4,6 +4,11 @@ It replans on a period and whenever the tracked goal has moved more than a thres
 runs on a worker and its path is handed to the path streamer when it arrives. It succeeds when
 the horizontal distance to the person is within ``STANDOFF_TOLERANCE_M`` beyond the stand-off;
 every path it flies ends on the stand-off circle plus a margin, so it never aims closer.
+
+The goal is an estimate and may be wrong, so every tick the latest depth frame is checked too
+(:mod:`mission.proximity`): anything standing closer than the stand-off in the direction of
+travel stops the vehicle where it is. Stopped so while the estimate puts the person near, it
+is at the stand-off and succeeds; otherwise it holds (the step's timeout then ends it).
 """
 from __future__ import annotations
 
@@ -14,6 +19,7 @@ from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
 from mission.geometry import continue_from, horizontal_distance_m, yaw_towards_rad
+from mission.proximity import DepthProximity, travel_heading_rad
 from mission.schema import PlannerConfig
 
 STANDOFF_TOLERANCE_M = 0.2
@@ -23,6 +29,11 @@ STANDOFF_MARGIN_M = 0.15
 # velocity feed-forward), which stops on the point instead of coasting past it.
 SETTLE_DISTANCE_M = 0.5
 SETTLED_SPEED_MPS = 0.1
+# The depth image sees the body's near surface, about this much in front of the person's
+# centre (where the stand-off is measured).
+BODY_FRONT_M = 0.1
+# Blocked by something this close to the goal estimate: that is the person, the approach is done.
+BLOCKED_BY_PERSON_M = 1.0
 
 
 class ApproachTarget(MissionBehaviour):
@@ -41,6 +52,8 @@ class ApproachTarget(MissionBehaviour):
         self.final_ned: np.ndarray | None = None
         self.final_yaw_rad = 0.0
         self.settling = False
+        self.blocked_m: float | None = None   # the depth distance that stopped the vehicle
+        self.proximity: DepthProximity | None = None
 
     def initialise(self) -> None:
         self.job = None
@@ -48,6 +61,7 @@ class ApproachTarget(MissionBehaviour):
         self.planned_goal_ned = None
         self.final_ned = None
         self.settling = False
+        self.blocked_m = None
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
@@ -59,11 +73,15 @@ class ApproachTarget(MissionBehaviour):
         distance_m = horizontal_distance_m(position_ned, goal_ned)
         if self.job is not None and not self.job.running:
             self._fly(goal_ned)
+        self._guard(position_ned, goal_ned)
         self._settle(position_ned)
         if self._arrived(distance_m):
             self.ctx.stop_flying()
             self.feedback_message = f"at {distance_m:.2f} m from {self.role}"
             return Status.SUCCESS
+        if self.blocked_m is not None:
+            self.feedback_message = f"holding: something {self.blocked_m:.2f} m ahead, {distance_m:.2f} m from goal"
+            return Status.RUNNING
         if self.job is None and self._needs_plan(goal_ned):
             self.job = Job(self.ctx, self.ctx.planner.plan, self.ctx.latest_frame, position_ned, goal_ned,
                            self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.vehicle.altitude_m)
@@ -97,10 +115,30 @@ class ApproachTarget(MissionBehaviour):
                         and horizontal_distance_m(waypoints_ned[-1], self.final_ned) < SETTLE_DISTANCE_M)
         self.final_ned = waypoints_ned[-1]
         self.final_yaw_rad = yaw_towards_rad(waypoints_ned[0], goal_ned)
-        if settled_near:  # the new end is close by: keep settling on it rather than stream again
+        if settled_near or self.blocked_m is not None:  # keep holding: never stream closer
             return
         self.settling = False
         self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, yaw_rad=self.final_yaw_rad)
+
+    def _guard(self, position_ned: np.ndarray, goal_ned: np.ndarray) -> None:
+        """Stop and hold where the vehicle is once the depth frame shows something inside the
+        stand-off in the direction of travel (or of the camera, when hovering)."""
+        if self.blocked_m is not None or self.ctx.planner is None:
+            return
+        if self.proximity is None:
+            self.proximity = DepthProximity(self.ctx.planner.intrinsics)
+        heading_rad = travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))
+        ahead_m = self.proximity.nearest_ahead_m(self.ctx.latest_frame, position_ned, heading_rad, self.now_s(),
+                                                 goal_ned)
+        if ahead_m >= self.standoff_m - BODY_FRONT_M:
+            return
+        self.blocked_m = ahead_m
+        self.ctx.stop_flying()
+        self.final_ned = position_ned.copy()
+        self.final_yaw_rad = yaw_towards_rad(position_ned, goal_ned)
+        self.settling = True
+        self.ctx.record(event="proximity", role=self.role, ahead_m=round(ahead_m, 3),
+                        goal_distance_m=round(horizontal_distance_m(position_ned, goal_ned), 3))
 
     def _settle(self, position_ned: np.ndarray) -> None:
         """Near the path's end, hold a position target on it instead of streaming the carrot."""
@@ -115,8 +153,11 @@ class ApproachTarget(MissionBehaviour):
     def _arrived(self, distance_m: float) -> bool:
         """Stopped inside the stand-off band at the end of a path flown for this goal."""
         speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]))[:2]))
-        return (self.settling and speed_mps < SETTLED_SPEED_MPS
-                and self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M)
+        if not self.settling or speed_mps >= SETTLED_SPEED_MPS:
+            return False
+        if self.blocked_m is not None:  # stopped by the depth guard: done if that was the person
+            return distance_m <= self.standoff_m + BLOCKED_BY_PERSON_M
+        return self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:

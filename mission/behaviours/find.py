@@ -15,6 +15,7 @@ from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
 from mission.context import MissionContext
 from mission.geometry import standoff_point_ned, yaw_towards_rad
+from mission.proximity import DepthProximity, travel_heading_rad
 from mission.schema import Geofence
 
 TRACKING = "tracking"
@@ -23,6 +24,8 @@ COASTING = "coasting"
 # restarts the streamer's carrot.
 COAST_REPATH_M = 0.2
 STANDOFF_MARGIN_M = 0.1
+# The depth image sees the body's near surface, about this much in front of its centre.
+BODY_FRONT_M = 0.1
 
 
 class LookFor(MissionBehaviour):
@@ -54,7 +57,9 @@ class TargetTracked(MissionBehaviour):
 class CoastToLastKnownGoal(MissionBehaviour):
     """While the target is hidden, fly towards its predicted goal (never inside the stand-off).
 
-    Bounded: it fails once the target has been unseen for longer than ``coast_s``.
+    Bounded: it fails once the target has been unseen for longer than ``coast_s``. The predicted
+    goal may be wrong, so the depth proximity guard (:mod:`mission.proximity`) also watches the
+    way ahead: anything inside the stand-off there stops the coast, which then holds.
     """
 
     def __init__(self, ctx: MissionContext, role: str, coast_s: float, standoff_m: float) -> None:
@@ -63,9 +68,12 @@ class CoastToLastKnownGoal(MissionBehaviour):
         self.coast_s = coast_s
         self.standoff_m = standoff_m
         self.flying_to_ne: np.ndarray | None = None
+        self.hold_ned: np.ndarray | None = None      # where the guard stopped the coast
+        self.proximity: DepthProximity | None = None
 
     def initialise(self) -> None:
         self.flying_to_ne = None
+        self.hold_ned = None
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
@@ -78,6 +86,13 @@ class CoastToLastKnownGoal(MissionBehaviour):
             return Status.FAILURE
         goal_ned = np.asarray(target["goal_ned"], dtype=float)
         position_ned = self.position_ned()
+        if self.hold_ned is None and self._blocked(position_ned, goal_ned):
+            self.ctx.stop_flying()
+            self.hold_ned = position_ned.copy()
+        if self.hold_ned is not None:
+            self.ctx.link.send_position_target_ned(self.hold_ned, yaw_rad=yaw_towards_rad(self.hold_ned, goal_ned))
+            self.feedback_message = f"holding: something inside the stand-off ahead, unseen for {unseen_s:.1f} s"
+            return Status.RUNNING
         aim_ned = standoff_point_ned(goal_ned, position_ned, self.standoff_m + STANDOFF_MARGIN_M)
         if self.flying_to_ne is None or np.linalg.norm(aim_ned[:2] - self.flying_to_ne) > COAST_REPATH_M:
             self.ctx.streamer.fly_path(np.array([position_ned, aim_ned]), self.ctx.mission.vehicle.speed_mps,
@@ -85,6 +100,19 @@ class CoastToLastKnownGoal(MissionBehaviour):
             self.flying_to_ne = aim_ned[:2].copy()
         self.feedback_message = f"coasting, unseen for {unseen_s:.1f} s"
         return Status.RUNNING
+
+    def _blocked(self, position_ned: np.ndarray, goal_ned: np.ndarray) -> bool:
+        if self.ctx.planner is None:
+            return False
+        if self.proximity is None:
+            self.proximity = DepthProximity(self.ctx.planner.intrinsics)
+        heading_rad = travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))
+        ahead_m = self.proximity.nearest_ahead_m(self.ctx.latest_frame, position_ned, heading_rad, self.now_s(),
+                                                 goal_ned)
+        if ahead_m >= self.standoff_m - BODY_FRONT_M:
+            return False
+        self.ctx.record(event="proximity", role=self.role, ahead_m=round(ahead_m, 3))
+        return True
 
     def terminate(self, new_status: Status) -> None:
         if self.status == Status.RUNNING:

@@ -1,0 +1,94 @@
+"""A proximity guard fed by the depth image: how close is anything standing in the way.
+
+The approach aims at a goal that perception estimated, and an estimate can be wrong (a false
+positive, a lagging track, a drifted pose). The depth image is not an estimate of where the
+person is: the person's body shows in it whether or not the detector found them. So the
+behaviours that close in on a person also measure the nearest point standing above the floor
+within a cone around the direction of travel, and stop when it is inside the stand-off.
+Only points within ``NEAR_GOAL_M`` of the tracked goal count: walls, desks and pillars the
+planner routes around must not stop the vehicle, and a goal estimate that is wrong by up to
+that much still has the person's body inside the region that is watched.
+
+The points are kept in the world frame from the last frame that had depth, so a camera
+dropout (a frame without depth) does not blind the guard: for up to ``MEMORY_S`` the last
+points seen are measured from where the vehicle is now.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mission.context import Frame
+from perception.camera import CameraIntrinsics, pixel_to_world
+
+# Points lower than this are the floor (and its noise); higher than this, the ceiling.
+ABOVE_FLOOR_M = 0.3
+BELOW_CEILING_M = 2.2
+# What counts as "in the way": within this angle of the direction of travel.
+AHEAD_HALF_ANGLE_RAD = math.radians(35.0)
+# Every this many pixels along each image axis: a body spans dozens of pixels at the stand-off.
+STRIDE_PX = 3
+# Points this old (vehicle seconds) no longer say what is ahead.
+MEMORY_S = 3.0
+# Where the person may really be, around the goal estimate.
+NEAR_GOAL_M = 1.5
+
+
+def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics) -> np.ndarray | None:
+    """The (north, east) of the frame's depth points above the floor (M×2), or None when the
+    frame has no usable depth (no depth image, or a dropout's empty one)."""
+    if frame.depth_m is None:
+        return None
+    depth_m = frame.depth_m[::STRIDE_PX, ::STRIDE_PX]
+    v_px, u_px = np.mgrid[0:frame.depth_m.shape[0]:STRIDE_PX, 0:frame.depth_m.shape[1]:STRIDE_PX]
+    valid = np.isfinite(depth_m) & (depth_m > 0)
+    if not valid.any():
+        return None
+    uv_px = np.column_stack([u_px[valid], v_px[valid]]).astype(float)
+    points_ned = pixel_to_world(uv_px, depth_m[valid], intrinsics, frame.pose)
+    height_m = -points_ned[:, 2]
+    return points_ned[(height_m > ABOVE_FLOOR_M) & (height_m < BELOW_CEILING_M), :2]
+
+
+def nearest_ahead_m(points_ne: np.ndarray, from_ned: np.ndarray, heading_rad: float,
+                    half_angle_rad: float = AHEAD_HALF_ANGLE_RAD) -> float:
+    """The horizontal distance from ``from_ned`` to the nearest of ``points_ne`` within
+    ``half_angle_rad`` of ``heading_rad`` (0 = north); ``inf`` when there is none."""
+    offset_ne = np.asarray(points_ne, dtype=float).reshape(-1, 2) - np.asarray(from_ned, dtype=float)[:2]
+    bearing_rad = np.arctan2(offset_ne[:, 1], offset_ne[:, 0])
+    off_heading_rad = np.abs((bearing_rad - heading_rad + math.pi) % (2 * math.pi) - math.pi)
+    ahead = offset_ne[off_heading_rad <= half_angle_rad]
+    return float(np.min(np.linalg.norm(ahead, axis=1))) if len(ahead) else math.inf
+
+
+class DepthProximity:
+    """The standing points of the latest frame with depth, measured from the vehicle."""
+
+    def __init__(self, intrinsics: CameraIntrinsics) -> None:
+        self.intrinsics = intrinsics
+        self._frame: Frame | None = None
+        self._points_ne: np.ndarray | None = None
+        self._seen_s = -math.inf
+
+    def nearest_ahead_m(self, frame: Frame | None, position_ned: np.ndarray, heading_rad: float,
+                        now_s: float, goal_ned: np.ndarray) -> float:
+        """What :func:`nearest_ahead_m` says of the newest depth points within ``NEAR_GOAL_M``
+        of ``goal_ned`` (``inf`` if they are too old)."""
+        if frame is not None and frame is not self._frame:
+            self._frame = frame
+            points_ne = standing_points_ne(frame, self.intrinsics)
+            if points_ne is not None:
+                self._points_ne, self._seen_s = points_ne, frame.time_s
+        if self._points_ne is None or now_s - self._seen_s > MEMORY_S:
+            return math.inf
+        near_goal = np.linalg.norm(self._points_ne - np.asarray(goal_ned, dtype=float)[:2], axis=1) <= NEAR_GOAL_M
+        return nearest_ahead_m(self._points_ne[near_goal], position_ned, heading_rad)
+
+
+def travel_heading_rad(velocity_ned: np.ndarray, yaw_rad: float, moving_mps: float = 0.05) -> float:
+    """The direction the vehicle moves in, or the camera's heading while it hovers."""
+    velocity_ned = np.asarray(velocity_ned, dtype=float)
+    if float(np.linalg.norm(velocity_ned[:2])) > moving_mps:
+        return float(np.arctan2(velocity_ned[1], velocity_ned[0]))
+    return float(yaw_rad)

@@ -1,0 +1,166 @@
+"""The depth proximity guard: it measures the person's body in a rendered depth frame, and it
+stops an approach whose goal estimate is wrong before the vehicle enters the stand-off."""
+from __future__ import annotations
+
+import math
+from concurrent.futures import Future
+
+import numpy as np
+import py_trees
+import pytest
+from py_trees.common import Access, Status
+
+from mission import blackboard as bb
+from mission.behaviours.approach import ApproachTarget
+from mission.context import Frame, MissionContext
+from mission.loader import load_mission
+from mission.planning import ApproachPlan
+from mission.proximity import MEMORY_S, DepthProximity, nearest_ahead_m, standing_points_ne
+from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from sim.render import Renderer
+from sim.world import Arena, Person, Site, World
+
+INTRINSICS = CameraIntrinsics.d455(320, 240)
+PERSON_NED = np.array([4.0, 0.0, 0.0])
+PERSON = Person("doctor", "doctor", PERSON_NED, heading_rad=math.pi)
+NOW_S = 100.0
+WORLD = World("proximity", Arena(-5.0, 15.0, -8.0, 8.0, 4.0), np.zeros(3),
+              {"doctor": Site("doctor", PERSON_NED)}, people=(PERSON,))
+
+
+def _frame(vehicle_ned: np.ndarray, time_s: float = 0.0) -> Frame:
+    pose = camera_pose_from_vehicle(vehicle_ned, 0.0, 0.0, 0.0, CameraMount())
+    shot = Renderer(WORLD, INTRINSICS, seed=0).render(pose, 0.0)
+    return Frame(shot.rgb, shot.depth_m, pose, time_s)
+
+
+def test_the_body_ahead_is_measured_and_what_is_aside_is_not():
+    vehicle_ned = np.array([2.0, 0.0, -1.5])
+    points_ne = standing_points_ne(_frame(vehicle_ned), INTRINSICS)
+    # the body's front is a little nearer than its centre, 2 m away
+    assert 1.8 < nearest_ahead_m(points_ne, vehicle_ned, 0.0) < 2.0
+    assert nearest_ahead_m(points_ne, vehicle_ned, math.pi / 2) == math.inf
+
+
+def test_a_dropout_frame_keeps_the_last_depth_for_a_while():
+    vehicle_ned = np.array([2.0, 0.0, -1.5])
+    frame = _frame(vehicle_ned)
+    proximity = DepthProximity(INTRINSICS)
+    assert proximity.nearest_ahead_m(frame, vehicle_ned, 0.0, 0.0, PERSON_NED) < 2.0
+    dropout = Frame(np.zeros_like(frame.rgb), np.zeros_like(frame.depth_m), frame.pose, 1.0)
+    assert standing_points_ne(dropout, INTRINSICS) is None
+    closer_ned = vehicle_ned + np.array([0.5, 0.0, 0.0])   # measured from where the vehicle is now
+    assert proximity.nearest_ahead_m(dropout, closer_ned, 0.0, 1.0, PERSON_NED) < 1.5
+    assert proximity.nearest_ahead_m(dropout, closer_ned, 0.0, MEMORY_S + 0.5, PERSON_NED) == math.inf
+    # what stands far from the goal (a wall, a pillar) is not watched
+    assert proximity.nearest_ahead_m(frame, vehicle_ned, 0.0, 0.0, PERSON_NED + [0.0, 3.0, 0.0]) == math.inf
+
+
+class _Streamer:
+    def __init__(self) -> None:
+        self.paths: list[np.ndarray] = []
+        self.stops = 0
+
+    def fly_path(self, waypoints_ned, speed_mps, yaw_rad=None) -> None:
+        self.paths.append(np.asarray(waypoints_ned))
+
+    def stop(self) -> None:
+        self.stops += 1
+
+
+class _Link:
+    def __init__(self) -> None:
+        self.targets: list[np.ndarray] = []
+
+    def send_position_target_ned(self, position_ned, yaw_rad=None, velocity_ned=None) -> None:
+        self.targets.append(np.asarray(position_ned, dtype=float))
+
+
+class _Planner:
+    """Plans straight to the stand-off of whatever goal it is given (here a wrong one)."""
+
+    intrinsics = INTRINSICS
+
+    def plan(self, frame, vehicle_ned, goal_ned, standoff_m, altitude_m) -> ApproachPlan:
+        end_ned = np.array([goal_ned[0] - standoff_m, goal_ned[1], -altitude_m])
+        return ApproachPlan(np.array([vehicle_ned, end_ned]), "direct", goal_ned)
+
+
+@pytest.fixture
+def board():
+    py_trees.blackboard.Blackboard.clear()
+    client = py_trees.blackboard.Client(name="test")
+    for key in (*bb.VEHICLE_KEYS, bb.target_key("doctor")):
+        client.register_key(key=key, access=Access.WRITE)
+    client.set(bb.VELOCITY_NED, [0.3, 0.0, 0.0])
+    client.set(bb.YAW_RAD, 0.0)
+    client.set(bb.TIME_S, NOW_S)
+    return client
+
+
+def _approach(board, vehicle_ned: np.ndarray, goal_error_m: float = 0.8) -> tuple[ApproachTarget, _Streamer, _Link]:
+    mission = load_mission("missions/accident_response.yaml")
+    streamer, link = _Streamer(), _Link()
+    ctx = MissionContext(mission, link=link, streamer=streamer, planner=_Planner())
+    ctx.latest_frame = _frame(vehicle_ned, NOW_S)
+    # the goal estimate is beyond the person: its stand-off point is inside theirs
+    board.set(bb.target_key("doctor"), {"state": "tracking", "goal_ned": [PERSON_NED[0] + goal_error_m, 0.0, 0.0]})
+    board.set(bb.POSITION_NED, vehicle_ned.tolist())
+    approach = ApproachTarget(ctx, "doctor", 1.0, mission.planner)
+    return approach, streamer, link
+
+
+def _tick_until_planned(approach: ApproachTarget) -> None:
+    approach.tick_once()
+    done: Future = approach.job.future
+    done.result(timeout=5.0)
+    approach.tick_once()
+
+
+def test_a_wrong_goal_is_flown_while_nothing_is_near(board):
+    approach, streamer, _ = _approach(board, np.array([0.0, 0.0, -1.5]))
+    _tick_until_planned(approach)
+    assert approach.status == Status.RUNNING and len(streamer.paths) == 1 and approach.blocked_m is None
+
+
+def test_the_person_inside_the_standoff_stops_an_approach_on_a_wrong_goal(board):
+    vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])  # 0.9 m from the person, moving on
+    approach, streamer, link = _approach(board, vehicle_ned)
+    approach.tick_once()
+    assert approach.status == Status.RUNNING and approach.job is None   # no plan towards the person
+    assert approach.blocked_m is not None and approach.blocked_m < 0.8
+    assert streamer.paths == [] and streamer.stops >= 1          # never streams towards the person
+    assert link.targets and np.allclose(link.targets[-1], vehicle_ned)   # holds where it is
+    board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
+    approach.tick_once()
+    # stopped by the person while the estimate puts them near: the approach is done there
+    assert approach.status == Status.SUCCESS and np.allclose(link.targets[-1], vehicle_ned)
+
+
+def test_stopped_by_something_far_from_the_goal_estimate_it_holds_without_succeeding(board):
+    vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])
+    approach, streamer, link = _approach(board, vehicle_ned, goal_error_m=1.4)
+    approach.tick_once()
+    board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
+    for _ in range(3):
+        approach.tick_once()
+    assert approach.status == Status.RUNNING and streamer.paths == []
+    assert np.allclose(link.targets[-1], vehicle_ned)
+
+
+def test_a_coast_on_a_wrong_prediction_stops_at_the_person(board):
+    from mission.behaviours.find import CoastToLastKnownGoal
+
+    vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])
+    mission = load_mission("missions/accident_response.yaml")
+    streamer, link = _Streamer(), _Link()
+    ctx = MissionContext(mission, link=link, streamer=streamer, planner=_Planner())
+    ctx.latest_frame = _frame(vehicle_ned, NOW_S)
+    board.set(bb.POSITION_NED, vehicle_ned.tolist())
+    board.set(bb.target_key("doctor"), {"state": "coasting", "last_seen_s": NOW_S - 1.0,
+                                        "goal_ned": [PERSON_NED[0] + 0.8, 0.0, 0.0]})
+    coast = CoastToLastKnownGoal(ctx, "doctor", 8.0, 1.0)
+    for _ in range(2):
+        coast.tick_once()
+    assert coast.status == Status.RUNNING and streamer.paths == []
+    assert np.allclose(link.targets[-1], vehicle_ned)
