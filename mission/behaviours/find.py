@@ -13,7 +13,7 @@ from py_trees.common import Status
 
 from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
-from mission.context import MissionContext
+from mission.context import Frame, MissionContext
 from mission.geometry import standoff_point_ned, yaw_towards_rad
 from mission.proximity import DepthProximity, travel_heading_rad
 from mission.schema import Geofence
@@ -172,6 +172,7 @@ class ExpandingSquare(MissionBehaviour):
         self.fence = fence
         self.corners_ned = np.zeros((0, 3))
         self.leg = 0
+        self.holding_blind = False
 
     def initialise(self) -> None:
         down_m = -self.ctx.mission.vehicle.altitude_m
@@ -182,6 +183,7 @@ class ExpandingSquare(MissionBehaviour):
             points_ne[:, 1] = np.clip(points_ne[:, 1], self.fence.east_min_m + margin_m, self.fence.east_max_m - margin_m)
         self.corners_ned = np.column_stack([points_ne, np.full(len(points_ne), down_m)])
         self.leg = 0
+        self.holding_blind = False
         self._fly_leg()
 
     def _fly_leg(self) -> None:
@@ -193,6 +195,17 @@ class ExpandingSquare(MissionBehaviour):
                                    yaw_rad=yaw_rad)
 
     def update(self) -> Status:
+        if camera_blind(self.ctx.latest_frame):
+            # A pattern flown without eyes can take the vehicle into the very person it looks
+            # for: hold until the camera sees again (the step's time limit ends a long blackout).
+            if not self.holding_blind:
+                self.ctx.stop_flying()
+                self.holding_blind = True
+            self.feedback_message = "camera blind: holding"
+            return Status.RUNNING
+        if self.holding_blind:
+            self.holding_blind = False
+            self._fly_leg()
         done, remaining_m = self.ctx.streamer.progress
         if done:
             self.leg += 1
@@ -218,6 +231,15 @@ class NotFound(MissionBehaviour):
     def update(self) -> Status:
         self.feedback_message = f"no {self.role} found near {self.near} after the search"
         return Status.FAILURE
+
+
+def camera_blind(frame: Frame | None) -> bool:
+    """No frame yet, a depth image with no valid pixel, or (a camera without depth) a black image."""
+    if frame is None:
+        return True
+    if frame.depth_m is not None:
+        return not np.any(frame.depth_m > 0)
+    return int(frame.rgb.max(initial=0)) < 8
 
 
 def square_pattern_ne(centre_ne: np.ndarray, spacing_m: float, legs: int) -> np.ndarray:
