@@ -33,6 +33,9 @@ STRIDE_PX = 3
 MEMORY_S = 3.0
 # Where the person may really be, around the goal estimate.
 NEAR_GOAL_M = 1.5
+# The depth image sees the body's near surface, about this much in front of the person's centre
+# (where the stand-off is measured).
+BODY_FRONT_M = 0.1
 
 
 def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics) -> np.ndarray | None:
@@ -84,6 +87,16 @@ class DepthProximity:
             return math.inf
         near_goal = np.linalg.norm(self._points_ne - np.asarray(goal_ned, dtype=float)[:2], axis=1) <= NEAR_GOAL_M
         return nearest_ahead_m(self._points_ne[near_goal], position_ned, heading_rad)
+
+
+    def inside_standoff_m(self, frame: Frame | None, position_ned: np.ndarray, velocity_ned: np.ndarray,
+                          yaw_rad: float, now_s: float, goal_ned: np.ndarray, standoff_m: float) -> float | None:
+        """How near a body stands in the direction of travel when it is inside the stand-off
+        (less ``BODY_FRONT_M``: depth sees the front of the body, the stand-off is to its axis);
+        ``None`` when nothing is."""
+        heading_rad = travel_heading_rad(velocity_ned, yaw_rad)
+        ahead_m = self.nearest_ahead_m(frame, position_ned, heading_rad, now_s, goal_ned)
+        return ahead_m if ahead_m < standoff_m - BODY_FRONT_M else None
 
 
 def travel_heading_rad(velocity_ned: np.ndarray, yaw_rad: float, moving_mps: float = 0.05) -> float:

@@ -19,7 +19,7 @@ from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
 from mission.geometry import continue_from, horizontal_distance_m, yaw_towards_rad
-from mission.proximity import DepthProximity, travel_heading_rad
+from mission.proximity import DepthProximity
 from mission.schema import PlannerConfig
 
 STANDOFF_TOLERANCE_M = 0.2
@@ -29,9 +29,6 @@ STANDOFF_MARGIN_M = 0.15
 # velocity feed-forward), which stops on the point instead of coasting past it.
 SETTLE_DISTANCE_M = 0.5
 SETTLED_SPEED_MPS = 0.1
-# The depth image sees the body's near surface, about this much in front of the person's
-# centre (where the stand-off is measured).
-BODY_FRONT_M = 0.1
 # Blocked by something this close to the goal estimate: that is the person, the approach is done.
 BLOCKED_BY_PERSON_M = 1.0
 
@@ -127,10 +124,10 @@ class ApproachTarget(MissionBehaviour):
             return
         if self.proximity is None:
             self.proximity = DepthProximity(self.ctx.planner.intrinsics)
-        heading_rad = travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))
-        ahead_m = self.proximity.nearest_ahead_m(self.ctx.latest_frame, position_ned, heading_rad, self.now_s(),
-                                                 goal_ned)
-        if ahead_m >= self.standoff_m - BODY_FRONT_M:
+        ahead_m = self.proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
+                                                   self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
+                                                   self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, self.standoff_m)
+        if ahead_m is None:
             return
         self.blocked_m = ahead_m
         self.ctx.stop_flying()

@@ -15,7 +15,7 @@ from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
 from mission.context import Frame, MissionContext
 from mission.geometry import standoff_point_ned, yaw_towards_rad
-from mission.proximity import DepthProximity, travel_heading_rad
+from mission.proximity import DepthProximity
 from mission.schema import Geofence
 
 TRACKING = "tracking"
@@ -24,8 +24,6 @@ COASTING = "coasting"
 # restarts the streamer's carrot.
 COAST_REPATH_M = 0.2
 STANDOFF_MARGIN_M = 0.1
-# The depth image sees the body's near surface, about this much in front of its centre.
-BODY_FRONT_M = 0.1
 
 
 class LookFor(MissionBehaviour):
@@ -106,10 +104,10 @@ class CoastToLastKnownGoal(MissionBehaviour):
             return False
         if self.proximity is None:
             self.proximity = DepthProximity(self.ctx.planner.intrinsics)
-        heading_rad = travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))
-        ahead_m = self.proximity.nearest_ahead_m(self.ctx.latest_frame, position_ned, heading_rad, self.now_s(),
-                                                 goal_ned)
-        if ahead_m >= self.standoff_m - BODY_FRONT_M:
+        ahead_m = self.proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
+                                                   self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
+                                                   self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, self.standoff_m)
+        if ahead_m is None:
             return False
         self.ctx.record(event="proximity", role=self.role, ahead_m=round(ahead_m, 3))
         return True
