@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "plan",
     "inspect",
     "campaign",
+    "train_detector",
 ]
 
 

@@ -1,0 +1,114 @@
+"""Train YOLO11n from its architecture file on a YOLO-format dataset, offline, and export ONNX.
+
+The only module in the project that imports ultralytics (AGPL-3.0, the ``detector-train``
+extra). It never downloads anything: :func:`offline_environment` runs before ultralytics is
+imported and sets ``YOLO_OFFLINE`` (no online checks, no analytics), ``YOLO_AUTOINSTALL=False``
+(no pip calls) and a config directory inside the run directory; plots are off (they would fetch
+a font) and the model is built from ``yolo11n.yaml``, the architecture alone, so no pretrained
+weights are fetched. Checkpoints go to ``RUN_DIR/train/weights/{last,best}.pt`` every epoch;
+``resume`` continues from ``last.pt``.
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from common.errors import InputError
+
+ARCHITECTURE = "yolo11n.yaml"
+_EXTRA_HINT = "install the training extra: pip install -e '.[detector-train]'"
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """One training run. ``imgsz`` is the square network input (320 is the flight input);
+    ``threads`` the torch CPU threads (ultralytics would pick one less than the cores)."""
+
+    data_yaml: Path
+    run_dir: Path
+    epochs: int = 10
+    imgsz: int = 320
+    batch: int = 16
+    threads: int = 2
+    seed: int = 0
+    close_mosaic: int = 3
+    cache_images: bool = True
+    time_hours: float | None = None
+    fraction: float = 1.0
+
+
+def require_ultralytics() -> None:
+    """Fail with one line, not an ImportError, where the training extra is not installed."""
+    if importlib.util.find_spec("ultralytics") is None:
+        raise InputError(f"ultralytics is not installed; {_EXTRA_HINT}")
+
+
+def offline_environment(config_dir: Path) -> None:
+    """Environment ultralytics reads at import time: nothing downloaded or installed."""
+    config_dir.mkdir(parents=True, exist_ok=True)
+    os.environ["YOLO_OFFLINE"] = "1"
+    os.environ["YOLO_AUTOINSTALL"] = "False"
+    os.environ["YOLO_CONFIG_DIR"] = str(config_dir)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # threads spinning at barriers starve a shared CPU
+
+
+def last_checkpoint(run_dir: Path) -> Path:
+    return run_dir / "train" / "weights" / "last.pt"
+
+
+def best_checkpoint(run_dir: Path) -> Path:
+    return run_dir / "train" / "weights" / "best.pt"
+
+
+def train(settings: TrainSettings, resume: bool = False) -> Path:
+    """Train (or resume) and return the best checkpoint (by validation fitness)."""
+    require_ultralytics()
+    offline_environment(settings.run_dir / "ultralytics-config")
+    import torch
+    from ultralytics import YOLO
+
+    def keep_threads(_trainer) -> None:
+        # ultralytics resets the thread count when it picks the device; the run's setting wins.
+        torch.set_num_threads(settings.threads)
+
+    if resume:
+        checkpoint = last_checkpoint(settings.run_dir)
+        if not checkpoint.is_file():
+            raise InputError("no checkpoint to resume from", file=checkpoint)
+        model = YOLO(str(checkpoint))
+    else:
+        model = YOLO(ARCHITECTURE)  # the architecture only: weights start random
+    for event in ("on_pretrain_routine_start", "on_train_epoch_start", "on_val_start"):
+        model.add_callback(event, keep_threads)
+    if resume:
+        model.train(resume=True, plots=False)
+    else:
+        model.train(
+            data=str(settings.data_yaml), epochs=settings.epochs, imgsz=settings.imgsz,
+            batch=settings.batch, workers=0, device="cpu", seed=settings.seed, deterministic=False,
+            project=str(settings.run_dir.resolve()), name="train", exist_ok=True, pretrained=False,
+            plots=False, amp=False, close_mosaic=settings.close_mosaic,
+            cache="ram" if settings.cache_images else False, time=settings.time_hours,
+            fraction=settings.fraction,
+            # One class, a small dataset: step the optimiser every batch rather than every 64 images.
+            nbs=settings.batch, single_cls=True, patience=settings.epochs,
+        )
+    return best_checkpoint(settings.run_dir)
+
+
+def export_onnx(checkpoint: Path, out_path: Path, imgsz: int) -> Path:
+    """The checkpoint as ONNX in the layout :class:`perception.detectors.YoloOnnxDetector` reads
+    (``1×3×S×S`` in, ``1×5×N`` out, no NMS in the graph), written to ``out_path``."""
+    require_ultralytics()
+    offline_environment(checkpoint.parent / "ultralytics-config")
+    from ultralytics import YOLO
+
+    if not checkpoint.is_file():
+        raise InputError("checkpoint not found", file=checkpoint)
+    exported = Path(YOLO(str(checkpoint)).export(format="onnx", imgsz=imgsz, simplify=False, dynamic=True,
+                                                 nms=False, device="cpu"))
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    exported.replace(out_path)
+    return out_path
