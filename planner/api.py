@@ -5,6 +5,9 @@ start and goal inpainted, and the trajectory channel becomes an ordered pixel pa
 the input image's pixels. Given a depth image and the camera's view, the plan's floor projection
 is checked against the obstacles the depth shows; a plan that would collide is replaced by A* on
 that floor (``source='astar'``).
+
+Nothing here imports torch: the ONNX back end runs on OpenCV's dnn module and the samplers are
+numpy. ``backend='torch'`` loads the torch side only when asked for.
 """
 from __future__ import annotations
 
@@ -13,16 +16,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from planner.denoisers import OnnxDenoiser, TorchDenoiser
+from planner.denoisers import OnnxDenoiser
 from planner.depth_astar import CameraView, astar_on_grid_px, depth_floor_grid
 from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
 from planner.sampling import Denoiser, ddim_sample, ddpm_sample
 from planner.schedule import NoiseSchedule
-from planner.weights import DEFAULT_WEIGHTS_PT, load_unet
+from planner.weights import DEFAULT_WEIGHTS_PT, read_description
 
 DEFAULT_DDIM_STEPS = 2  # on the test split, 2 steps beat 4 and 8 on mask MSE and IoU, at half the time
 VEHICLE_CLEARANCE_M = 0.3
@@ -51,16 +53,22 @@ class Planner:
         self.schedule = NoiseSchedule.squared_cosine(num_train_steps)
         self.steps = steps
         self.clearance_m = clearance_m
-        self.generator = torch.Generator().manual_seed(seed)
+        self.generator = np.random.default_rng(seed)
 
     @classmethod
     def from_weights(cls, backend: str = "onnx", weights_pt: Path = DEFAULT_WEIGHTS_PT, **kwargs) -> "Planner":
         """Weights written by training (``.pt`` with its ``.onnx`` beside it) on ``backend``:
         'onnx' (OpenCV dnn, the runtime path) or 'torch'."""
-        model, num_steps = load_unet(Path(weights_pt))
+        weights_pt = Path(weights_pt)
         if backend == "onnx":
-            denoiser = OnnxDenoiser(Path(weights_pt).with_suffix(".onnx"), model.config.step_features, num_steps)
+            description = read_description(weights_pt)
+            num_steps = int(description["num_steps"])
+            denoiser: Denoiser = OnnxDenoiser(weights_pt.with_suffix(".onnx"),
+                                              int(description["config"]["step_features"]), num_steps)
         else:
+            from planner.torch_backend import TorchDenoiser, load_unet  # torch only on request
+
+            model, num_steps = load_unet(weights_pt)
             denoiser = TorchDenoiser(model, num_steps)
         return cls(denoiser, num_steps, **kwargs)
 
@@ -69,11 +77,11 @@ class Planner:
         empty = np.zeros((MASK_SIZE_PX, MASK_SIZE_PX), dtype=np.float32)  # not known, never read
         known_x0 = to_diffusion(np.stack([np.stack([gaussian_blob(s), gaussian_blob(g), empty])
                                           for s, g in zip(start_64, goal_64)]))
-        condition_t = torch.as_tensor(condition, dtype=torch.float32)
+        condition = np.asarray(condition, dtype=np.float32)
         if self.steps is None:
-            x0 = ddpm_sample(self.denoiser, self.schedule, condition_t, known_x0, self.generator)
+            x0 = ddpm_sample(self.denoiser, self.schedule, condition, known_x0, self.generator)
         else:
-            x0 = ddim_sample(self.denoiser, self.schedule, condition_t, known_x0, self.steps, self.generator)
+            x0 = ddim_sample(self.denoiser, self.schedule, condition, known_x0, self.steps, self.generator)
         return from_diffusion(x0)
 
     def plan(self, rgb: np.ndarray, start_px: np.ndarray, goal_px: np.ndarray,

@@ -1,7 +1,8 @@
-"""Denoiser back ends with one call signature: ``x0 = denoiser(x_t, condition, t)``.
+"""The runtime denoiser: the exported network on OpenCV's dnn module, ``x0 = denoiser(x_t, condition, t)``.
 
-``OnnxDenoiser`` runs the exported network with OpenCV's dnn module (the runtime path);
-``TorchDenoiser`` runs the torch module (training, evaluation of many samples at once).
+Numpy in, numpy out, no torch: this is what a plan in flight runs. The torch module behind the
+same call signature (training, evaluation of many samples at once) is
+``planner.torch_backend.TorchDenoiser``.
 """
 from __future__ import annotations
 
@@ -9,21 +10,10 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import torch
 
 from common.errors import InputError
-from planner.model import ConditionalUNet, timestep_features
+from planner.schedule import timestep_features
 from planner.weights import ONNX_INPUTS
-
-
-class TorchDenoiser:
-    def __init__(self, model: ConditionalUNet, num_steps: int) -> None:
-        self.model = model.eval()
-        self.num_steps = num_steps
-
-    @torch.no_grad()
-    def __call__(self, x_t: torch.Tensor, condition: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        return self.model.predict_x0(x_t, condition, t, self.num_steps)
 
 
 class OnnxDenoiser:
@@ -40,11 +30,11 @@ class OnnxDenoiser:
         self.step_features = step_features
         self.num_steps = num_steps
 
-    def __call__(self, x_t: torch.Tensor, condition: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    def __call__(self, x_t: np.ndarray, condition: np.ndarray, t: np.ndarray) -> np.ndarray:
         features = timestep_features(t, self.step_features, self.num_steps)
         outputs = []
         for i in range(x_t.shape[0]):
             for name, value in zip(ONNX_INPUTS, (x_t[i:i + 1], condition[i:i + 1], features[i:i + 1])):
-                self.net.setInput(np.ascontiguousarray(value.numpy(), dtype=np.float32), name)
-            outputs.append(torch.from_numpy(np.array(self.net.forward())))
-        return torch.cat(outputs)
+                self.net.setInput(np.ascontiguousarray(value, dtype=np.float32), name)
+            outputs.append(np.array(self.net.forward()))
+        return np.concatenate(outputs)

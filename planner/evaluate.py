@@ -18,8 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import cv2
 import numpy as np
-import torch
 
 from planner.api import Planner
 from planner.astar import path_length
@@ -163,7 +163,7 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
              ddpm_subset: int = 50, limit: int | None = None, threads: int = 2, seed: int = 0,
              progress: Callable[[str], None] = lambda _: None) -> dict:
     """All metrics as a JSON-ready dict; the first of ``ddim_steps`` is also compared with DDPM."""
-    torch.set_num_threads(threads)
+    cv2.setNumThreads(threads)  # the ONNX network runs on OpenCV dnn's thread pool
     samples = load_split(Path(data_dir), "test", limit)
     indices = list(range(len(samples["start_px"])))
     intrinsics = planner_intrinsics()

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import torch
 
 MASK_SIZE_PX = 64
 BLOB_SIGMA_PX = 1.5
@@ -62,11 +61,11 @@ def condition_tensor(rgb_64: np.ndarray, start_px: np.ndarray, goal_px: np.ndarr
     return np.concatenate([rgb, gaussian_blob(start_px)[None], gaussian_blob(goal_px)[None]])
 
 
-def to_diffusion(mask01: torch.Tensor | np.ndarray) -> torch.Tensor:
-    """[0, 1] masks → [-1, 1] diffusion space."""
-    return torch.as_tensor(mask01, dtype=torch.float32) * 2.0 - 1.0
+def to_diffusion(mask01: np.ndarray) -> np.ndarray:
+    """[0, 1] masks → [-1, 1] diffusion space (float32)."""
+    return np.asarray(mask01, dtype=np.float32) * 2.0 - 1.0
 
 
-def from_diffusion(x: torch.Tensor) -> np.ndarray:
-    """[-1, 1] diffusion space → [0, 1] masks (numpy)."""
-    return ((x.clamp(-1.0, 1.0) + 1.0) / 2.0).cpu().numpy()
+def from_diffusion(x: np.ndarray) -> np.ndarray:
+    """[-1, 1] diffusion space → [0, 1] masks."""
+    return (np.clip(x, -1.0, 1.0) + 1.0) / 2.0

@@ -7,17 +7,18 @@ along channels; plus the diffusion step as sinusoidal features. Output: x0 (B×3
 After the paper: a conditional UNet DDPM that predicts x0 (not ε) from the image, the start and
 the goal. Ours: the exact layout, sized for a 2-core CPU (3 levels, one self-attention block at the coarsest level so the path can be routed across the whole image), the
 conditioning by channel concatenation, and the step features computed outside the network
-(``timestep_features``) so that the exported ONNX graph holds only convolutions, matrix products
+(``planner.schedule.timestep_features``) so that the exported ONNX graph holds only convolutions, matrix products
 and pointwise operations.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
 from torch.nn import functional as F
+
+from planner.schedule import timestep_features
 
 MASK_CHANNELS = 3  # start, goal, trajectory
 COND_CHANNELS = 5  # RGB, start heat map, goal heat map
@@ -38,13 +39,9 @@ class UNetConfig:
         return cls(**{**data, "channel_mults": tuple(data["channel_mults"])})
 
 
-def timestep_features(t: torch.Tensor, dim: int, num_steps: int = 100) -> torch.Tensor:
-    """Sinusoidal features (B×dim) of diffusion steps ``t`` (B,), as in the Transformer."""
-    half = dim // 2
-    frequencies = torch.exp(-math.log(10000.0) * torch.arange(half, dtype=torch.float32) / half)
-    # Scale the step to 0..1000 so a 100-step schedule spans the same phases as the usual 1000.
-    angles = (t.float() * (1000.0 / num_steps))[:, None] * frequencies[None, :].to(t.device)
-    return torch.cat([torch.sin(angles), torch.cos(angles)], dim=1)
+def step_features_tensor(t: torch.Tensor, dim: int, num_steps: int = 100) -> torch.Tensor:
+    """``planner.schedule.timestep_features`` of steps ``t`` (B,) as a tensor on ``t``'s device."""
+    return torch.from_numpy(timestep_features(t.cpu().numpy(), dim, num_steps)).to(t.device)
 
 
 class ResBlock(nn.Module):
@@ -132,7 +129,7 @@ class ConditionalUNet(nn.Module):
     def predict_x0(self, x_t: torch.Tensor, condition: torch.Tensor, t: torch.Tensor,
                    num_steps: int) -> torch.Tensor:
         """x0 for steps ``t`` (B,) of a ``num_steps``-step schedule."""
-        return self(x_t, condition, timestep_features(t, self.config.step_features, num_steps))
+        return self(x_t, condition, step_features_tensor(t, self.config.step_features, num_steps))
 
 
 def parameter_bytes(model: nn.Module) -> int:

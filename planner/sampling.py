@@ -1,4 +1,4 @@
-"""Reverse diffusion with inpainting: DDPM ancestral sampling and few-step DDIM.
+"""Reverse diffusion with inpainting: DDPM ancestral sampling and few-step DDIM, in numpy.
 
 Both samplers work on masks in diffusion space ([-1, 1]) and keep the start and goal channels
 known: at every reverse step they are replaced by the known values noised to that step (the
@@ -10,49 +10,54 @@ paper's inpainting). The denoiser predicts x0 directly (as in the paper), which 
 - ``ddim_sample``: deterministic DDIM (Song et al. 2021, η = 0) over a few evenly spaced steps;
   ours, for the CPU latency budget. The known channels are put into x0 before each update, so the
   update itself carries them to the next step.
+
+Numpy, not torch: the runtime plans without torch; training's validation passes a torch
+denoiser wrapped to the same numpy signature (``planner.torch_backend.TorchDenoiser``).
 """
 from __future__ import annotations
 
 from typing import Callable
 
 import numpy as np
-import torch
 
 from planner.schedule import NoiseSchedule
 
-# x0 = denoiser(x_t, condition, t) for integer steps t (B,).
-Denoiser = Callable[[torch.Tensor, torch.Tensor, torch.Tensor], torch.Tensor]
+# x0 = denoiser(x_t, condition, t): float32 arrays B×3×H×W, B×5×H×W and integer steps (B,).
+Denoiser = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 KNOWN_CHANNELS = (0, 1)  # start, goal
 
 
-def _with_known(x: torch.Tensor, known_x: torch.Tensor) -> torch.Tensor:
-    x = x.clone()
+def _with_known(x: np.ndarray, known_x: np.ndarray) -> np.ndarray:
+    x = x.copy()
     x[:, KNOWN_CHANNELS] = known_x[:, KNOWN_CHANNELS]
     return x
 
 
-@torch.no_grad()
-def ddpm_sample(denoiser: Denoiser, schedule: NoiseSchedule, condition: torch.Tensor,
-                known_x0: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+def _normal(generator: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    return generator.standard_normal(shape, dtype=np.float32)
+
+
+def ddpm_sample(denoiser: Denoiser, schedule: NoiseSchedule, condition: np.ndarray,
+                known_x0: np.ndarray, generator: np.random.Generator | None = None) -> np.ndarray:
     """A clean mask (B×3×H×W, [-1, 1]) by ancestral sampling over all steps."""
-    betas = schedule.betas.float()
-    a_bar = schedule.alphas_cumprod.float()
-    x = torch.randn(known_x0.shape, generator=generator)
+    generator = generator if generator is not None else np.random.default_rng()
+    betas = schedule.betas.astype(np.float32)
+    a_bar = schedule.alphas_cumprod.astype(np.float32)
+    x = _normal(generator, known_x0.shape)
     x0_hat = known_x0
     for t in range(schedule.num_steps - 1, -1, -1):
-        steps = torch.full((x.shape[0],), t, dtype=torch.long)
-        x0_hat = _with_known(denoiser(x, condition, steps).clamp(-1.0, 1.0), known_x0)
+        steps = np.full((x.shape[0],), t, dtype=np.int64)
+        x0_hat = _with_known(np.clip(denoiser(x, condition, steps), -1.0, 1.0), known_x0)
         if t == 0:
             break
         a_bar_prev = a_bar[t - 1]
-        coef_x0 = a_bar_prev.sqrt() * betas[t] / (1.0 - a_bar[t])
-        coef_xt = (1.0 - betas[t]).sqrt() * (1.0 - a_bar_prev) / (1.0 - a_bar[t])
+        coef_x0 = np.sqrt(a_bar_prev) * betas[t] / (1.0 - a_bar[t])
+        coef_xt = np.sqrt(1.0 - betas[t]) * (1.0 - a_bar_prev) / (1.0 - a_bar[t])
         variance = betas[t] * (1.0 - a_bar_prev) / (1.0 - a_bar[t])
-        noise = torch.randn(x.shape, generator=generator)
-        x = coef_x0 * x0_hat + coef_xt * x + variance.sqrt() * noise
-        known_noise = torch.randn(x.shape, generator=generator)
-        x = _with_known(x, a_bar_prev.sqrt() * known_x0 + (1.0 - a_bar_prev).sqrt() * known_noise)
+        x = coef_x0 * x0_hat + coef_xt * x + np.sqrt(variance) * _normal(generator, x.shape)
+        known_xt = np.sqrt(a_bar_prev) * known_x0 + np.sqrt(1.0 - a_bar_prev) * _normal(generator, x.shape)
+        x = _with_known(x, known_xt)
     return x0_hat
 
 
@@ -62,21 +67,21 @@ def ddim_steps(num_train_steps: int, num_sample_steps: int) -> list[int]:
     return sorted(set(int(s) for s in steps), reverse=True)
 
 
-@torch.no_grad()
-def ddim_sample(denoiser: Denoiser, schedule: NoiseSchedule, condition: torch.Tensor,
-                known_x0: torch.Tensor, num_sample_steps: int = 4,
-                generator: torch.Generator | None = None) -> torch.Tensor:
+def ddim_sample(denoiser: Denoiser, schedule: NoiseSchedule, condition: np.ndarray,
+                known_x0: np.ndarray, num_sample_steps: int = 4,
+                generator: np.random.Generator | None = None) -> np.ndarray:
     """A clean mask (B×3×H×W, [-1, 1]) by deterministic DDIM over a few steps."""
-    a_bar = schedule.alphas_cumprod.float()
+    generator = generator if generator is not None else np.random.default_rng()
+    a_bar = schedule.alphas_cumprod.astype(np.float32)
     steps = ddim_steps(schedule.num_steps, num_sample_steps)
-    x = torch.randn(known_x0.shape, generator=generator)
+    x = _normal(generator, known_x0.shape)
     x0_hat = known_x0
     for index, t in enumerate(steps):
-        t_batch = torch.full((x.shape[0],), t, dtype=torch.long)
-        x0_hat = _with_known(denoiser(x, condition, t_batch).clamp(-1.0, 1.0), known_x0)
+        t_batch = np.full((x.shape[0],), t, dtype=np.int64)
+        x0_hat = _with_known(np.clip(denoiser(x, condition, t_batch), -1.0, 1.0), known_x0)
         if index == len(steps) - 1:
             break
-        eps = (x - a_bar[t].sqrt() * x0_hat) / (1.0 - a_bar[t]).sqrt()
+        eps = (x - np.sqrt(a_bar[t]) * x0_hat) / np.sqrt(1.0 - a_bar[t])
         a_bar_next = a_bar[steps[index + 1]]
-        x = a_bar_next.sqrt() * x0_hat + (1.0 - a_bar_next).sqrt() * eps
+        x = np.sqrt(a_bar_next) * x0_hat + np.sqrt(1.0 - a_bar_next) * eps
     return x0_hat

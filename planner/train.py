@@ -29,12 +29,11 @@ from tqdm import tqdm
 
 from common.errors import InputError
 from planner.dataset import load_split
-from planner.denoisers import TorchDenoiser
 from planner.masks import to_diffusion
-from planner.model import ConditionalUNet, UNetConfig, timestep_features
+from planner.model import ConditionalUNet, UNetConfig, step_features_tensor
 from planner.sampling import ddim_sample
 from planner.schedule import NoiseSchedule
-from planner.weights import save_inference_weights
+from planner.torch_backend import TorchDenoiser, save_inference_weights
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +72,12 @@ def mask_loss(x0_pred: torch.Tensor, x0: torch.Tensor, lambda_path: float, lambd
     return lambda_path * path + lambda_endpoint * endpoints
 
 
+def q_sample(schedule: NoiseSchedule, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
+    """``NoiseSchedule.q_sample`` on tensors: x_t = √ᾱ_t · x0 + √(1 − ᾱ_t) · ε with the schedule's ᾱ."""
+    a_bar = torch.from_numpy(schedule.alpha_bar(t.cpu().numpy())).to(x0.device).view(-1, *([1] * (x0.dim() - 1)))
+    return a_bar.sqrt() * x0 + (1.0 - a_bar).sqrt() * noise
+
+
 def tensors_from_samples(samples: dict[str, np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
     """x0 (N×3×64×64 in [-1, 1]) and the condition (N×5×64×64) of dataset samples.
 
@@ -80,7 +85,7 @@ def tensors_from_samples(samples: dict[str, np.ndarray]) -> tuple[torch.Tensor, 
     """
     mask = torch.from_numpy(samples["mask"].astype(np.float32))
     rgb = torch.from_numpy(samples["rgb"]).permute(0, 3, 1, 2).float() / 127.5 - 1.0
-    return to_diffusion(mask), torch.cat([rgb, mask[:, :2]], dim=1)
+    return torch.from_numpy(to_diffusion(samples["mask"])), torch.cat([rgb, mask[:, :2]], dim=1)
 
 
 def mirror(x0: torch.Tensor, condition: torch.Tensor, flip: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -130,11 +135,12 @@ def validate(model: ConditionalUNet, schedule: NoiseSchedule, x0: torch.Tensor, 
     t = torch.randint(0, schedule.num_steps, (n,), generator=generator).to(x0.device)
     noise = torch.randn(x0.shape, generator=generator).to(x0.device)
     model.eval()
-    pred = model.predict_x0(schedule.q_sample(x0, t, noise), condition, t, schedule.num_steps)
+    pred = model.predict_x0(q_sample(schedule, x0, t, noise), condition, t, schedule.num_steps)
     loss = float(mask_loss(pred, x0, config.lambda_path, config.lambda_endpoint))
-    sampled = ddim_sample(TorchDenoiser(model, schedule.num_steps), schedule, condition.cpu(), x0.cpu(), 4,
-                          torch.Generator().manual_seed(0))
-    mse01 = float((((sampled - x0.cpu()) / 2.0) ** 2).mean())
+    x0_np = x0.cpu().numpy()
+    sampled = ddim_sample(TorchDenoiser(model, schedule.num_steps), schedule, condition.cpu().numpy(), x0_np, 4,
+                          np.random.default_rng(0))
+    mse01 = float((((sampled - x0_np) / 2.0) ** 2).mean())
     return {"val_loss": loss, "val_mask_mse_ddim4": mse01}
 
 
@@ -208,8 +214,8 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             x0, condition = mirror(train_x0[index], train_cond[index], torch.rand(len(index)) < 0.5)
             x0, condition = x0.to(device), condition.to(device)
             t = torch.randint(0, schedule.num_steps, (len(index),), device=device)
-            x_t = schedule.q_sample(x0, t, torch.randn_like(x0))
-            features = timestep_features(t, config.model.step_features, schedule.num_steps)
+            x_t = q_sample(schedule, x0, t, torch.randn_like(x0))
+            features = step_features_tensor(t, config.model.step_features, schedule.num_steps)
             loss = mask_loss(trained(x_t, condition, features), x0, config.lambda_path, config.lambda_endpoint)
             elapsed_s = trained_s + time.perf_counter() - began
             progress = step / max(1, total_steps)

@@ -81,9 +81,10 @@ def test_squared_cosine_schedule_properties():
     assert (betas[1:] >= betas[:-1] - 1e-12).all()  # noise added grows with t
     a_bar = schedule.alphas_cumprod
     assert a_bar[0] > 0.999 and a_bar[-1] < 1e-3 and (a_bar[1:] < a_bar[:-1]).all()
-    x0 = torch.ones(2000, 1, 1, 1)
-    x_t = schedule.q_sample(x0, torch.full((2000,), 50), torch.randn(2000, 1, 1, 1))
-    assert float(x_t.mean()) == pytest.approx(float(a_bar[50].sqrt()), abs=0.05)
+    x0 = np.ones((2000, 1, 1, 1), np.float32)
+    noise = np.random.default_rng(0).standard_normal((2000, 1, 1, 1))
+    x_t = schedule.q_sample(x0, np.full(2000, 50), noise)
+    assert float(x_t.mean()) == pytest.approx(float(np.sqrt(a_bar[50])), abs=0.05)
     assert float(x_t.var()) == pytest.approx(float(1 - a_bar[50]), abs=0.05)
 
 
@@ -105,21 +106,21 @@ def test_masks_have_blobs_at_the_endpoints_and_a_line_between():
 
 
 def _zero_denoiser(x_t, condition, t):
-    return torch.zeros_like(x_t)
+    return np.zeros_like(x_t)
 
 
 @pytest.mark.parametrize("sampler", ["ddpm", "ddim"])
 def test_inpainting_keeps_the_endpoints(sampler):
     schedule = NoiseSchedule.squared_cosine(20)
     known = to_diffusion(np.stack([mask_x0(np.array([32.0, 63.5]), np.array([20.0, 10.0]), np.zeros((2, 2)))]))
-    condition = torch.zeros(1, 5, 64, 64)
-    generator = torch.Generator().manual_seed(0)
+    condition = np.zeros((1, 5, 64, 64), np.float32)
+    generator = np.random.default_rng(0)
     if sampler == "ddpm":
         out = ddpm_sample(_zero_denoiser, schedule, condition, known, generator)
     else:
         out = ddim_sample(_zero_denoiser, schedule, condition, known, 5, generator)
-    assert torch.equal(out[:, :2], known[:, :2])
-    assert torch.equal(out[:, 2], torch.zeros(1, 64, 64))  # what the denoiser said
+    assert np.array_equal(out[:, :2], known[:, :2])
+    assert np.array_equal(out[:, 2], np.zeros((1, 64, 64)))  # what the denoiser said
 
 
 def test_ddim_steps_descend_without_repeats():

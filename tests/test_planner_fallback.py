@@ -35,7 +35,7 @@ GOAL_PX = world_to_pixel(np.array([[7.0, 0.0, 0.0]]), INTRINSICS, POSE)[0][0]
 def _straight_line_denoiser(x_t, condition, t):
     """A stand-in network that always draws the straight line start → goal (through the wall)."""
     s, g = START_PX * 64 / [160, 120], GOAL_PX * 64 / [160, 120]
-    return to_diffusion(mask_x0(s, g, np.stack([s, g]))[None]).expand(x_t.shape[0], -1, -1, -1)
+    return np.repeat(to_diffusion(mask_x0(s, g, np.stack([s, g]))[None]), x_t.shape[0], axis=0)
 
 
 def test_floor_points_of_floor_pixels_match_with_and_without_depth():

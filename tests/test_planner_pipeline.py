@@ -15,7 +15,7 @@ from planner.dataset import (DatasetConfig, camera_pose_of, generate_split, load
 from planner.project import collides, pixels_to_floor_ned
 from planner.model import UNetConfig
 from planner.train import TrainConfig, train
-from planner.weights import load_unet
+from planner.torch_backend import load_unet
 
 TINY = DatasetConfig(seed=7, render_width=128, render_height=96)
 

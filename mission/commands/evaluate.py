@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", default="2", help="DDIM steps of the fast sampler; a comma list compares several")
     parser.add_argument("--ddpm-subset", type=int, default=50, help="test samples to run full DDPM on")
     parser.add_argument("--limit", type=int, help="use only the first N test samples")
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=2, help="threads of OpenCV's dnn for the network")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument("--markdown", action="store_true", help="print the report as a Markdown table")
 
