@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from common.errors import InputError
 from planner.dataset import load_split
+from planner.evaluate import iou
 from planner.masks import to_diffusion
 from planner.model import ConditionalUNet, UNetConfig, step_features_tensor
 from planner.sampling import ddim_sample
@@ -127,21 +128,28 @@ def learning_rate_at(progress: float, step: int, config: TrainConfig) -> float:
 
 @torch.no_grad()
 def validate(model: ConditionalUNet, schedule: NoiseSchedule, x0: torch.Tensor, condition: torch.Tensor,
-             config: TrainConfig) -> dict[str, float]:
-    """Loss at fixed (t, noise) and the trajectory MSE of 4-step DDIM samples, on the first samples."""
+             detour: torch.Tensor, config: TrainConfig) -> dict[str, float]:
+    """Loss at fixed (t, noise) and the mask MSE of 4-step DDIM samples, on the first samples; the
+    trajectory IoU of 2-step DDIM samples (the runtime's sampler) on the first detour samples."""
     generator = torch.Generator().manual_seed(1234)
     n = min(VALIDATION_SAMPLES, len(x0))
-    x0, condition = x0[:n].to(_device_of(model)), condition[:n].to(_device_of(model))
-    t = torch.randint(0, schedule.num_steps, (n,), generator=generator).to(x0.device)
-    noise = torch.randn(x0.shape, generator=generator).to(x0.device)
+    first_x0, first_cond = x0[:n].to(_device_of(model)), condition[:n].to(_device_of(model))
+    t = torch.randint(0, schedule.num_steps, (n,), generator=generator).to(first_x0.device)
+    noise = torch.randn(first_x0.shape, generator=generator).to(first_x0.device)
     model.eval()
-    pred = model.predict_x0(q_sample(schedule, x0, t, noise), condition, t, schedule.num_steps)
-    loss = float(mask_loss(pred, x0, config.lambda_path, config.lambda_endpoint))
-    x0_np = x0.cpu().numpy()
-    sampled = ddim_sample(TorchDenoiser(model, schedule.num_steps), schedule, condition.cpu().numpy(), x0_np, 4,
-                          np.random.default_rng(0))
-    mse01 = float((((sampled - x0_np) / 2.0) ** 2).mean())
-    return {"val_loss": loss, "val_mask_mse_ddim4": mse01}
+    pred = model.predict_x0(q_sample(schedule, first_x0, t, noise), first_cond, t, schedule.num_steps)
+    loss = float(mask_loss(pred, first_x0, config.lambda_path, config.lambda_endpoint))
+    denoiser = TorchDenoiser(model, schedule.num_steps)
+    x0_np = first_x0.cpu().numpy()
+    sampled = ddim_sample(denoiser, schedule, first_cond.cpu().numpy(), x0_np, 4, np.random.default_rng(0))
+    metrics = {"val_loss": loss, "val_mask_mse_ddim4": float((((sampled - x0_np) / 2.0) ** 2).mean())}
+    chosen = detour.nonzero().flatten()[:VALIDATION_SAMPLES]
+    if len(chosen):
+        detour_x0 = x0[chosen].numpy()
+        sampled = ddim_sample(denoiser, schedule, condition[chosen].numpy(), detour_x0, 2, np.random.default_rng(0))
+        metrics["val_detour_iou_ddim2"] = float(np.mean([iou((s[2] + 1.0) / 2.0, (d[2] + 1.0) / 2.0)
+                                                         for s, d in zip(sampled, detour_x0)]))
+    return metrics
 
 
 def _device_of(model: nn.Module) -> torch.device:
@@ -175,7 +183,10 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
     detours = torch.from_numpy(np.flatnonzero(train_samples["path_len"] > 2))
     pool = torch.cat([torch.arange(len(train_x0))] + [detours] * (config.detour_repeats - 1))
     del train_samples
-    val_x0, val_cond = tensors_from_samples(load_split(Path(config.data_dir), "val", config.val_limit))
+    val_samples = load_split(Path(config.data_dir), "val", config.val_limit)
+    val_x0, val_cond = tensors_from_samples(val_samples)
+    val_detour = torch.from_numpy(val_samples["path_len"] > 2)
+    del val_samples
     schedule = NoiseSchedule.squared_cosine(config.num_train_steps)
     model = ConditionalUNet(config.model).to(device)
     ema = Ema(model, config.ema_decay)
@@ -238,7 +249,7 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
             continue
         metrics = {"epoch": epoch + 1, "step": step, "train_loss": running / max(1, steps_done),
                    "epoch_s": time.perf_counter() - began,
-                   **validate(ema.model, schedule, val_x0, val_cond, config)}
+                   **validate(ema.model, schedule, val_x0, val_cond, val_detour, config)}
         history.append(metrics)
         log.info("epoch %d: %s", epoch + 1, {k: round(v, 5) for k, v in metrics.items()})
         torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "ema_updates": ema.updates,
