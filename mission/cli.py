@@ -30,6 +30,7 @@ COMMAND_MODULES = [
     "inspect",
     "campaign",
     "train_detector",
+    "evaluate_detector",
 ]
 
 

@@ -33,6 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch", type=int, default=16)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
     parser.add_argument("--close-mosaic", type=int, default=3, help="last epochs trained without mosaic")
+    parser.add_argument("--warmup-epochs", type=float, default=1.0, help="epochs of learning-rate warm-up")
     parser.add_argument("--fraction", type=float, default=1.0, help="share of the training frames used")
     parser.add_argument("--time-hours", type=float, help="stop after this many hours (ultralytics 'time')")
     parser.add_argument("--resume", action="store_true", help="continue the run in RUN_DIR from last.pt")
@@ -61,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     require_ultralytics()
     settings = TrainSettings(data_yaml=data_yaml, run_dir=args.run_dir, epochs=args.epochs, imgsz=args.imgsz,
                              batch=args.batch, threads=args.threads, seed=args.seed,
-                             close_mosaic=args.close_mosaic, time_hours=args.time_hours, fraction=args.fraction)
+                             close_mosaic=args.close_mosaic, warmup_epochs=args.warmup_epochs, time_hours=args.time_hours, fraction=args.fraction)
     best = train(settings, resume=args.resume)
     if args.export is not None:
         onnx_path = export_onnx(best, args.export, args.imgsz)

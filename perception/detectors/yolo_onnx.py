@@ -8,9 +8,14 @@ The model is expected in the layout ``ultralytics export format=onnx nms=False``
 
 Decoding follows ultralytics' ``non_max_suppression``: each candidate takes its best class,
 candidates below ``conf_threshold`` or outside ``class_ids`` are dropped, then class-aware NMS.
+Any number of classes works: a COCO export (80, person = 0) or a person-only one (1).
+
+Without an explicit ``input_size`` the model says its own: the input's fixed size, or for a
+model exported with dynamic axes the ``imgsz`` ultralytics writes into the ONNX metadata.
 """
 from __future__ import annotations
 
+import ast
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,20 +29,24 @@ from perception.detectors.base import PERSON_CLASS_ID, Detection, clip_boxes_xyx
 from perception.detectors.letterbox import LetterboxGeometry, letterbox
 
 MAX_DETECTIONS = 300
+# The input size of a model with dynamic axes that does not name one.
+DEFAULT_INPUT_SIZE = 640
+# The person detector the project ships (trained by ``humandiffusion train-detector``).
+SHIPPED_WEIGHTS_ONNX = Path(__file__).resolve().parents[1] / "weights" / "yolo11n_person.onnx"
 
 
 class YoloOnnxDetector:
     """People (or any COCO classes) from a YOLO ONNX model; see the module docstring for the layout."""
 
-    def __init__(self, model_path: str | Path, input_size: int = 640, conf_threshold: float = 0.25,
-                 iou_threshold: float = 0.45, class_ids: Sequence[int] | None = (PERSON_CLASS_ID,)) -> None:
+    def __init__(self, model_path: str | Path = SHIPPED_WEIGHTS_ONNX, input_size: int | None = None,
+                 conf_threshold: float = 0.25, iou_threshold: float = 0.45,
+                 class_ids: Sequence[int] | None = (PERSON_CLASS_ID,)) -> None:
         self.model_path = Path(model_path)
-        self.input_size = int(input_size)
         self.conf_threshold = float(conf_threshold)
         self.iou_threshold = float(iou_threshold)
         self.class_ids = None if class_ids is None else tuple(int(c) for c in class_ids)
         self._net = _read_net(self.model_path)
-        self._check_input_size()
+        self.input_size = self._checked_input_size(input_size)
         self._check_output_layout()
 
     def detect(self, rgb: np.ndarray) -> list[Detection]:
@@ -83,14 +92,15 @@ class YoloOnnxDetector:
         self._net.setInput(blob)
         return self._net.forward()
 
-    def _check_input_size(self) -> None:
-        """Refuse an input size the graph was not exported for: OpenCV would run it regardless,
-        broadcasting mismatched shapes into boxes that mean nothing."""
+    def _checked_input_size(self, input_size: int | None) -> int:
+        """The asked input size, or the model's own; refuse one the graph was not exported for:
+        OpenCV would run it regardless, broadcasting mismatched shapes into boxes that mean nothing."""
         try:
-            graph = onnx.load(str(self.model_path), load_external_data=False).graph
+            model = onnx.load(str(self.model_path), load_external_data=False)
         except Exception as error:  # onnx raises protobuf's DecodeError and others; all mean "unreadable"
             raise InputError(f"not a readable ONNX model ({type(error).__name__})",
                              file=self.model_path) from None
+        graph = model.graph
         initializers = {tensor.name for tensor in graph.initializer}
         inputs = [value for value in graph.input if value.name not in initializers]
         if len(inputs) != 1:
@@ -101,9 +111,12 @@ class YoloOnnxDetector:
         if len(dims) != 4 or dims[1] not in (3, None):
             raise InputError(f"model input has shape {dims}, expected 1×3×S×S", file=self.model_path)
         fixed = {d for d in dims[2:] if d is not None}
-        if fixed and fixed != {self.input_size}:
-            raise InputError(f"model was exported for {dims[2]}×{dims[3]} input, not {self.input_size}",
+        if input_size is None:
+            return fixed.pop() if len(fixed) == 1 else _metadata_imgsz(model) or DEFAULT_INPUT_SIZE
+        if fixed and fixed != {int(input_size)}:
+            raise InputError(f"model was exported for {dims[2]}×{dims[3]} input, not {input_size}",
                              file=self.model_path)
+        return int(input_size)
 
     def _check_output_layout(self) -> None:
         """Run the model once on a grey input so a wrong kind of model fails here, not mid-flight."""
@@ -128,6 +141,19 @@ def _read_net(model_path: Path) -> cv2.dnn.Net:
     if net.empty():
         raise InputError("not a readable ONNX model", file=model_path)
     return net
+
+
+def _metadata_imgsz(model: onnx.ModelProto) -> int | None:
+    """The square ``imgsz`` ultralytics records in an export's metadata (``[320, 320]``), if any."""
+    for prop in model.metadata_props:
+        if prop.key == "imgsz":
+            try:
+                size = ast.literal_eval(prop.value)
+            except (ValueError, SyntaxError):
+                return None
+            sizes = {int(v) for v in (size if isinstance(size, (list, tuple)) else [size])}
+            return sizes.pop() if len(sizes) == 1 else None
+    return None
 
 
 def _cv_message(error: Exception) -> str:

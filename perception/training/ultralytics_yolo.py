@@ -34,6 +34,7 @@ class TrainSettings:
     threads: int = 2
     seed: int = 0
     close_mosaic: int = 3
+    warmup_epochs: float = 1.0
     cache_images: bool = True
     time_hours: float | None = None
     fraction: float = 1.0
@@ -93,7 +94,7 @@ def train(settings: TrainSettings, resume: bool = False) -> Path:
             cache="ram" if settings.cache_images else False, time=settings.time_hours,
             fraction=settings.fraction,
             # One class, a small dataset: step the optimiser every batch rather than every 64 images.
-            nbs=settings.batch, single_cls=True, patience=settings.epochs,
+            nbs=settings.batch, patience=settings.epochs, warmup_epochs=settings.warmup_epochs,
         )
     return best_checkpoint(settings.run_dir)
 
