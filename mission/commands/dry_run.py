@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from common.errors import InputError
+from mission.commands.detector_options import add_detector_arguments, apply_detector_arguments
 
 NAME = "dry-run"
 HELP = "fly a mission against a SITL autopilot with the simulated camera"
@@ -27,6 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="faults to inject: mission (its faults: section, if any; default), none, default, "
                              "harsh or a YAML file (docs/FAULTS.md)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
+    add_detector_arguments(parser, choose_detector=True)
 
 
 def camera_size(text: str) -> tuple[int, int]:
@@ -49,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if not 0.1 <= args.speedup <= 100:
         raise InputError(f"must be from 0.1 to 100, not {args.speedup:g}", field="--speedup")
     width, height = camera_size(args.camera_size)
-    mission = load_mission(args.mission)
+    mission = apply_detector_arguments(load_mission(args.mission), args)
     faults = load_fault_profile(args.faults, args.seed, mission.faults, str(mission.path))
     log_dir = args.log_dir or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     progress = None if args.quiet else (lambda line: print(f"\r{line}", end="", file=sys.stderr, flush=True))

@@ -1,8 +1,8 @@
 """``humandiffusion launch MISSION.yaml --connect URL --camera SOURCE``: a real flight.
 
 It never guesses: without an explicit vehicle connection, a camera and a geofence it refuses to
-start. ``SOURCE`` is a video file or a folder of frames (RGB PNGs with optional depth ``.npy``)
-that ``perception.sources`` can read.
+start. ``SOURCE`` is a video file, a folder of frames (RGB PNGs with optional depth ``.npy``),
+a V4L2 device or a RealSense (``perception.sources.open_camera``).
 """
 from __future__ import annotations
 
@@ -11,6 +11,8 @@ import time
 from pathlib import Path
 
 from common.errors import InputError
+from mission.commands.detector_options import add_detector_arguments, apply_detector_arguments
+from perception.sources.spec import SPEC_HELP, open_camera
 
 NAME = "launch"
 HELP = "fly a mission on a real vehicle (needs --connect and --camera)"
@@ -19,18 +21,9 @@ HELP = "fly a mission on a real vehicle (needs --connect and --camera)"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("mission", help="mission YAML file")
     parser.add_argument("--connect", help="MAVLink URL of the vehicle, e.g. udpin:0.0.0.0:14550 (required)")
-    parser.add_argument("--camera", help="camera source: a video file or a folder of frames (required)")
+    parser.add_argument("--camera", help="camera source (required): " + SPEC_HELP)
     parser.add_argument("--log-dir", type=Path, help="the flight's log directory (default runs/NAME-TIME)")
-
-
-def open_camera(spec: str):
-    from perception.sources import ImageFolderSource, VideoFileSource
-    path = Path(spec)
-    if path.is_dir():
-        return ImageFolderSource(path)
-    if path.is_file():
-        return VideoFileSource(path)
-    raise InputError(f"no camera source at {spec!r} (a video file or a folder of frames)", field="--camera")
+    add_detector_arguments(parser, choose_detector=False)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("a real flight needs an explicit vehicle connection", field="--connect")
     if not args.camera:
         raise InputError("a real flight needs an explicit camera source", field="--camera")
-    mission = load_mission(args.mission)
+    mission = apply_detector_arguments(load_mission(args.mission), args)
     if mission.safety.geofence is None:
         raise InputError("a real flight needs a geofence (safety.geofence)", file=mission.path, field="safety.geofence")
     camera = open_camera(args.camera)
