@@ -119,3 +119,29 @@ def test_input_size_the_model_was_not_exported_for_is_refused(graphs):
     with pytest.raises(InputError, match="model was exported for 640×640 input, not 320"):
         YoloOnnxDetector(graphs[640], input_size=320)
 
+
+
+def _raw_output(num_classes, rows):
+    """A ``1×(4+nc)×N`` output: each row is (cx, cy, w, h, class id, score)."""
+    output = np.zeros((1, 4 + num_classes, len(rows)), np.float32)
+    for n, (cx, cy, w, h, class_id, score) in enumerate(rows):
+        output[0, :4, n] = (cx, cy, w, h)
+        output[0, 4 + class_id, n] = score
+    return output
+
+
+@pytest.mark.parametrize("num_classes", [80, 1])
+def test_coco_and_person_only_outputs_decode_alike(graphs, num_classes):
+    # A COCO export has 84 rows (person = class 0), a person-only one 5; people come out the same.
+    detector = YoloOnnxDetector(graphs[320], input_size=320)
+    rows = [(100, 120, 40, 80, 0, 0.8)]
+    if num_classes == 80:
+        rows.append((200, 120, 40, 40, 56, 0.9))  # a chair: not a person
+    detections = detector.decode(_raw_output(num_classes, rows), LetterboxGeometry(320, 640, 480))
+    assert len(detections) == 1 and detections[0].class_id == 0
+    np.testing.assert_allclose(detections[0].box_xyxy_px, [160, 80, 240, 240])
+
+
+def test_model_input_size_comes_from_the_model(graphs):
+    assert YoloOnnxDetector(graphs[320]).input_size == 320
+    assert YoloOnnxDetector(graphs[640]).input_size == 640
