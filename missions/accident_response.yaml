@@ -14,7 +14,7 @@ planner:
   kind: diffusion       # the shipped model; A* on the depth floor replaces a plan that would collide
   replan_period_s: 2.0
 perception:
-  detector: oracle
+  detector: yolo        # the shipped person detector, perception/weights/yolo11n_person.onnx
   confidence_min: 0.5
   coast_s: 8.0
 steps:

@@ -54,6 +54,7 @@ def short_mission(directory: Path, name: str) -> Path:
                 step[kind]["timeout_s"] = min(float(step[kind].get("timeout_s", 60)), STEP_TIMEOUT_S)
     data["steps"] = steps + ["land"]
     data["vehicle"]["speed_mps"] = 0.6
+    data["perception"]["detector"] = "oracle"  # fast, and the same frames on any machine
     path = directory / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     return path

@@ -45,7 +45,7 @@ def test_dry_run_rejects_a_bad_speedup(capsys):
 def test_sigint_brings_the_vehicle_to_rtl_and_closes_the_logs(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "mission.cli", "dry-run", MISSION, "--speedup", "20", "--quiet",
-         "--camera-size", "160x120", "--log-dir", str(tmp_path)],
+         "--camera-size", "160x120", "--detector", "oracle", "--log-dir", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(Path.cwd())})
     tree_log = tmp_path / "tree.jsonl"
     deadline = time.monotonic() + 60

@@ -21,7 +21,7 @@ NODE_FIELDS = {"id", "name", "class", "parent", "status", "message", "ticked"}
 
 def dry_run(mission: str, log_dir, speedup: float = SPEEDUP) -> int:
     return main(["dry-run", mission, "--speedup", str(speedup), "--log-dir", str(log_dir), "--quiet",
-                 "--camera-size", "160x120"])
+                 "--camera-size", "160x120", "--detector", "oracle"])
 
 
 def assert_flown_safely(summary: dict) -> None:
