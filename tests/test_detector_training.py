@@ -1,0 +1,32 @@
+"""train-detector end to end on a handful of frames: render, train one epoch offline, export, run the ONNX.
+
+Needs the ``detector-train`` extra (ultralytics); skipped where it is not installed, as in the
+runtime's own venv and CI. It checks the pipeline, never the quality.
+"""
+import importlib.util
+import json
+import os
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("ultralytics") is None,
+                                reason="needs the detector-train extra (ultralytics)")
+
+
+def test_renders_trains_offline_and_exports_a_model_the_runtime_reads(tmp_path, monkeypatch):
+    from mission.cli import main
+    from perception.detectors.yolo_onnx import YoloOnnxDetector
+
+    model = tmp_path / "person.onnx"
+    assert main(["train-detector", "--data", str(tmp_path / "data"), "--run-dir", str(tmp_path / "run"),
+                 "--train-frames", "4", "--val-frames", "2", "--epochs", "1", "--imgsz", "64", "--batch", "2",
+                 "--threads", "1", "--export", str(model)]) == 0
+    assert os.environ["YOLO_OFFLINE"] == "1" and os.environ["YOLO_AUTOINSTALL"] == "False"
+    assert (tmp_path / "run" / "train" / "weights" / "last.pt").is_file()  # what --resume continues from
+    provenance = json.loads(model.with_suffix(".json").read_text())
+    assert provenance["dataset"]["frames"] == {"val": 2, "train": 4}
+    assert provenance["versions"]["ultralytics"] and provenance["last_epoch"]["epoch"] == 1.0
+    detector = YoloOnnxDetector(model)
+    assert detector.input_size == 64
+    assert isinstance(detector.detect(np.zeros((48, 64, 3), np.uint8)), list)
