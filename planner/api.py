@@ -3,8 +3,9 @@
 The image is resized to 64×64, the denoiser samples the mask [start, goal, trajectory] with the
 start and goal inpainted, and the trajectory channel becomes an ordered pixel path, returned in
 the input image's pixels. Given a depth image and the camera's view, the plan's floor projection
-is checked against the obstacles the depth shows; a plan that would collide is replaced by A* on
-that floor (``source='astar'``).
+is checked against the obstacles the depth shows (person-sized things keep the stand-off, see
+``planner.depth_astar``); a plan that would collide is replaced by A* on that floor
+(``source='astar'``).
 
 Nothing here imports torch: the ONNX back end runs on OpenCV's dnn module and the samplers are
 numpy. ``backend='torch'`` loads the torch side only when asked for.
@@ -18,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from planner.denoisers import OnnxDenoiser
-from planner.depth_astar import CameraView, astar_on_grid_px, depth_floor_grid
+from planner.depth_astar import CameraView, astar_on_grids_px, depth_floor_grids
 from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
@@ -104,12 +105,14 @@ class Planner:
         ends_ned = pixels_to_floor_ned(np.stack([start_px, goal_px]), view.intrinsics, view.pose, depth_m)
         if not np.isfinite(ends_ned).all():
             return Plan(path_px, time.perf_counter() - began, "diffusion", None, mask)
-        grid = depth_floor_grid(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], self.clearance_m,
-                                FALLBACK_RESOLUTION_M)
+        grids = depth_floor_grids(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], self.clearance_m,
+                                  FALLBACK_RESOLUTION_M)
         path_ned = pixels_to_floor_ned(path_px, view.intrinsics, view.pose, depth_m)
-        if not collides(path_ned[:, :2], grid):
+        # The plan stands when it keeps the stand-off from everything person-sized in view; else
+        # A* replans on the strictest grid that still joins start and goal.
+        if not collides(path_ned[:, :2], grids[0]):
             return Plan(path_px, time.perf_counter() - began, "diffusion", True, mask)
-        astar_px = astar_on_grid_px(grid, ends_ned[0, :2], ends_ned[1, :2], view)
+        astar_px = astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view)
         if astar_px is None:
             return Plan(path_px, time.perf_counter() - began, "diffusion", False, mask)
         return Plan(astar_px, time.perf_counter() - began, "astar", True, mask)

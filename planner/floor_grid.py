@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import distance_transform_edt
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,10 @@ def disk_footprint(radius_m: float, resolution_m: float) -> np.ndarray:
 
 
 def inflate(occupied: np.ndarray, radius_m: float, resolution_m: float) -> np.ndarray:
-    """``occupied`` grown by ``radius_m`` in every direction."""
-    if radius_m <= 0:
-        return np.asarray(occupied, dtype=bool)
-    return binary_dilation(occupied, structure=disk_footprint(radius_m, resolution_m))
+    """``occupied`` grown by ``radius_m`` in every direction: the cells whose centre lies within
+    ``radius_m`` of an occupied cell's centre (the same cells as a dilation by ``disk_footprint``;
+    a distance transform costs the same whatever the radius)."""
+    occupied = np.asarray(occupied, dtype=bool)
+    if radius_m <= 0 or not occupied.any():
+        return occupied.copy()
+    return distance_transform_edt(~occupied) * resolution_m <= radius_m + 1e-9

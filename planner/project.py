@@ -62,6 +62,28 @@ def collides(path_ne: np.ndarray, grid: FloorGrid, step_m: float = COLLISION_STE
     return bool(grid.blocked_at(densify(path_ne, step_m)).any())
 
 
+def standing_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
+                        min_height_m: float = FLOOR_TOLERANCE_M, floor_down_m: float = 0.0) -> np.ndarray:
+    """The points (N×3 NED) the depth image shows standing more than ``min_height_m`` above the floor."""
+    rows, cols = depth_m.shape
+    depth_intrinsics = intrinsics.scaled(cols, rows)
+    v, u = np.mgrid[0:rows, 0:cols]
+    uv_px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
+    depth = depth_m.ravel().astype(float)
+    valid = np.isfinite(depth) & (depth > 0)
+    points_ned = pixel_to_world(uv_px[valid], depth[valid], depth_intrinsics, pose)
+    return points_ned[(floor_down_m - points_ned[:, 2]) > min_height_m]
+
+
+def seen_cells(points_ned: np.ndarray, like: FloorGrid) -> np.ndarray:
+    """A boolean map of ``like``'s shape: the cells holding at least one of ``points_ned``."""
+    cells = like.cells_of(points_ned[:, :2])
+    cells = cells[like.inside(cells)]
+    seen = np.zeros(like.shape, dtype=bool)
+    seen[cells[:, 0], cells[:, 1]] = True
+    return seen
+
+
 def floor_grid_from_depth(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
                           like: FloorGrid, clearance_m: float, min_height_m: float = FLOOR_TOLERANCE_M,
                           floor_down_m: float = 0.0) -> FloorGrid:
@@ -70,16 +92,5 @@ def floor_grid_from_depth(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pos
     Only what the camera sees is marked; the floor behind an obstacle is taken as free.
     ``like`` gives the grid's extent and resolution.
     """
-    rows, cols = depth_m.shape
-    depth_intrinsics = intrinsics.scaled(cols, rows)
-    v, u = np.mgrid[0:rows, 0:cols]
-    uv_px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
-    depth = depth_m.ravel().astype(float)
-    valid = np.isfinite(depth) & (depth > 0)
-    points_ned = pixel_to_world(uv_px[valid], depth[valid], depth_intrinsics, pose)
-    standing = (floor_down_m - points_ned[:, 2]) > min_height_m
-    cells = like.cells_of(points_ned[standing, :2])
-    cells = cells[like.inside(cells)]
-    seen = np.zeros(like.shape, dtype=bool)
-    seen[cells[:, 0], cells[:, 1]] = True
-    return like.with_occupied(inflate(seen, clearance_m, like.resolution_m))
+    points_ned = standing_points_ned(depth_m, intrinsics, pose, min_height_m, floor_down_m)
+    return like.with_occupied(inflate(seen_cells(points_ned, like), clearance_m, like.resolution_m))

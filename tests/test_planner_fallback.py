@@ -3,7 +3,7 @@ import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle, world_to_pixel
 from planner.api import Planner
-from planner.depth_astar import CameraView, depth_floor_grid
+from planner.depth_astar import CameraView, depth_floor_grid, person_aware_grid
 from planner.masks import mask_x0, to_diffusion
 from planner.project import collides, floor_grid_from_depth, pixels_to_floor_ned
 
@@ -13,18 +13,25 @@ VIEW = CameraView(INTRINSICS, POSE)
 WALL_NORTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M = 4.0, 1.0, 2.5
 
 
-def _depth(with_wall: bool) -> np.ndarray:
-    """Analytic z-depth of the floor, and of a wall facing the camera across the straight line."""
+def _depth(with_wall: bool = False, panels: tuple = ()) -> np.ndarray:
+    """Analytic z-depth of the floor and of upright panels facing the camera.
+
+    A panel is (north_m, east_min_m, east_max_m, height_m); ``with_wall`` adds the wall across the
+    straight line.
+    """
+    if with_wall:
+        panels = panels + ((WALL_NORTH_M, -WALL_HALF_WIDTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M),)
     v, u = np.mgrid[0:INTRINSICS.height, 0:INTRINSICS.width]
     rays_cam = INTRINSICS.rays_cam(np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1))
     rays = rays_cam @ POSE.world_from_camera.T
     origin = POSE.position_ned
     with np.errstate(divide="ignore", invalid="ignore"):
-        t_floor = np.where(rays[:, 2] > 0, -origin[2] / rays[:, 2], np.inf)
-        t_wall = (WALL_NORTH_M - origin[0]) / rays[:, 0]
-    hit = origin + rays * t_wall[:, None]
-    on_wall = with_wall & (t_wall > 0) & (np.abs(hit[:, 1]) < WALL_HALF_WIDTH_M) & (-hit[:, 2] < WALL_HEIGHT_M)
-    depth = np.where(on_wall & (t_wall < t_floor), t_wall, t_floor)
+        depth = np.where(rays[:, 2] > 0, -origin[2] / rays[:, 2], np.inf)
+        for north_m, east_min_m, east_max_m, height_m in panels:
+            t_panel = (north_m - origin[0]) / rays[:, 0]
+            hit = origin + rays * t_panel[:, None]
+            on_panel = (t_panel > 0) & (hit[:, 1] > east_min_m) & (hit[:, 1] < east_max_m) & (-hit[:, 2] < height_m)
+            depth = np.where(on_panel & (t_panel < depth), t_panel, depth)
     return np.where(np.isfinite(depth), depth, 0.0).reshape(INTRINSICS.height, INTRINSICS.width).astype(np.float32)
 
 
@@ -68,3 +75,39 @@ def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
     assert np.allclose(blocked.path_px[0], START_PX, atol=0.5)
     no_check = planner.plan(rgb, START_PX, GOAL_PX)
     assert no_check.collision_free is None and np.allclose(no_check.path_px[-1], GOAL_PX)
+
+
+# Something person-sized (0.4 m wide, 1.7 m tall) 0.7 m beside the straight line: inside the
+# stand-off people keep, outside the vehicle's clearance.
+PERSON_PANEL = (4.0, 0.7, 1.1, 1.7)
+WIDE_PANEL = (4.0, 0.7, 3.7, 1.7)  # as close, but 3 m wide: an obstacle, not a person
+
+
+def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    goal_ne = np.array([7.0, 0.0])
+    beside = np.array([[4.0, 0.0], [4.0, -0.2]])  # 0.7 m and 0.9 m from the panels' near edge
+    person = person_aware_grid(_depth(panels=(PERSON_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)
+    assert person.blocked_at(beside).all()
+    wide = person_aware_grid(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)
+    assert not wide.blocked_at(beside).any() and wide.blocked_at(np.array([[4.0, 0.5]]))[0]
+
+
+def test_goal_person_is_not_an_obstacle_on_the_person_aware_grid():
+    goal_ne = np.array([7.0, 0.0])
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    at_goal = _depth(panels=((6.8, -0.2, 0.2, 1.7),))  # the person's front, 0.2 m before their feet
+    grid = person_aware_grid(at_goal, VIEW, start_ne, goal_ne, 0.3, 0.1)
+    assert not collides(np.array([start_ne, goal_ne]), grid)
+
+
+def test_planner_replans_round_a_person_but_keeps_a_plan_beside_an_obstacle():
+    planner = Planner(_straight_line_denoiser, 100, steps=2)
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    beside_person = planner.plan(rgb, START_PX, GOAL_PX, _depth(panels=(PERSON_PANEL,)), VIEW)
+    assert beside_person.source == "astar" and beside_person.collision_free is True
+    floor_ne = pixels_to_floor_ned(beside_person.path_px, INTRINSICS, POSE)[:, :2]
+    near_edge = np.array([PERSON_PANEL[0], PERSON_PANEL[1]])
+    assert np.linalg.norm(floor_ne - near_edge, axis=1).min() > 1.0
+    beside_wall = planner.plan(rgb, START_PX, GOAL_PX, _depth(panels=(WIDE_PANEL,)), VIEW)
+    assert beside_wall.source == "diffusion" and beside_wall.collision_free is True
