@@ -36,6 +36,7 @@ _FORCE_DISARM_MAGIC = 21196          # ArduPilot's param2 for "disarm even when 
 _PARAM_ID_MAX_LEN = 16
 _READER_IDLE_S = 0.05
 _HEARTBEAT_PERIOD_S = 1.0
+_CLOCK_POLL_S = 0.005   # wall seconds between looks at a simulated clock
 # How long a refused take-off retry waits for the climb of an earlier attempt (ArduCopter
 # spools up for about 3.5 s before it leaves the ground).
 TAKEOFF_CLIMB_CONFIRM_S = 5.0
@@ -58,7 +59,8 @@ class VehicleLink:
                  tlog_path: Path | None = None, link_timeout_s: float = 2.0,
                  ack_timeout_s: float = 1.0, ack_retries: int = 3,
                  stream_rate_hz: float = 10.0, mode_confirm_timeout_s: float = 3.0,
-                 on_link_lost: Callable[[], None] | None = None, signing_key: bytes | None = None) -> None:
+                 on_link_lost: Callable[[], None] | None = None, signing_key: bytes | None = None,
+                 clock: Callable[[], float] | None = None) -> None:
         self.url = url
         self.signing_key = signing_key
         self.source_system = source_system
@@ -72,7 +74,14 @@ class VehicleLink:
         self._tlog_path = Path(tlog_path) if tlog_path is not None else None
         self._tlog: TlogWriter | None = None
         self._conn = None
-        self._cache = TelemetryCache()
+        # The link's clock: heartbeat ages, waits on the vehicle, tlog stamps. A real vehicle's
+        # is the wall clock; a lockstep dry run passes the simulated one (flight.telemetry).
+        self._clock = clock or time.monotonic
+        self._cache = TelemetryCache(self._clock, vehicle_clock=clock is not None)
+        self._unix_minus_clock_s = time.time() - self._clock()
+        self.packets_sent = 0
+        self._received = threading.Condition()
+        self.packets_received = 0
         self._router = acks.ReplyRouter()
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
@@ -205,7 +214,7 @@ class VehicleLink:
             # When the first attempt's ack is lost, the retry reaches a vehicle that is already
             # taking off, and ArduCopter refuses a take-off once it has left the ground: that
             # refusal means the first attempt is being flown. Any other refusal leaves it landed.
-            if self._cache.wait_until(_climbing, TAKEOFF_CLIMB_CONFIRM_S) is None:
+            if self._cache.wait_until(_climbing, TAKEOFF_CLIMB_CONFIRM_S, on_clock=True) is None:
                 raise
 
     def land(self) -> None:
@@ -298,7 +307,8 @@ class VehicleLink:
     def _confirm_by_heartbeat(self, what: str, heartbeats_before: int,
                               condition: Callable[[Telemetry], bool]) -> None:
         confirmed = self._cache.wait_until(
-            lambda t: t.heartbeat_count > heartbeats_before and condition(t), self.mode_confirm_timeout_s)
+            lambda t: t.heartbeat_count > heartbeats_before and condition(t), self.mode_confirm_timeout_s,
+            on_clock=True)
         if confirmed is None:
             raise CommandTimeout(f"{what} (accepted, not shown by HEARTBEAT)", 1, self.mode_confirm_timeout_s)
 
@@ -328,14 +338,31 @@ class VehicleLink:
             self._time_boot_ms(), *self.vehicle_ids, mavlink.MAV_FRAME_LOCAL_NED, mask,
             x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, float(yaw_rad or 0.0), 0.0))
 
+    def wait_received(self, count: int, timeout_s: float) -> bool:
+        """Block until ``count`` packets have come in and been folded into the telemetry (a
+        lockstep dry run's executive waits so for all the SITL sent); ``False`` on timeout."""
+        deadline = time.monotonic() + timeout_s
+        with self._received:
+            while self.packets_received < count:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return False
+                self._received.wait(remaining)
+            return True
+
+    def _unix_time_s(self) -> float:
+        """The tlog's stamp: Unix time on the link's clock (wall time unless it is simulated)."""
+        return self._unix_minus_clock_s + self._clock()
+
     def _time_boot_ms(self) -> int:
         return int((time.monotonic() - self._started_monotonic_s) * 1000) & 0xFFFFFFFF
 
     def _send(self, msg) -> None:
         with self._send_lock:  # pymavlink's sequence numbers and the socket are not thread-safe
             self._conn.mav.send(msg)
+            self.packets_sent += 1
             if self._tlog is not None:
-                self._tlog.write(msg.get_msgbuf())
+                self._tlog.write(msg.get_msgbuf(), self._unix_time_s())
 
     def _heartbeat_loop(self) -> None:
         heartbeat = self._conn.mav.heartbeat_encode(
@@ -346,7 +373,12 @@ class VehicleLink:
             except OSError as error:
                 log.warning("heartbeat not sent: %s", error)
             # 1 Hz of vehicle time: a SITL at 10x must see the heartbeats its GCS failsafe expects.
-            self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
+            if self._clock is time.monotonic:
+                self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
+            else:   # the vehicle's own clock: wait for a second of it to pass
+                due_s = self._clock() + _HEARTBEAT_PERIOD_S
+                while self._clock() < due_s and not self._stop.wait(_CLOCK_POLL_S):
+                    pass
 
     def _read_loop(self) -> None:
         failing = False
@@ -365,13 +397,17 @@ class VehicleLink:
                 continue
             if msg is None:
                 self._conn.select(_READER_IDLE_S)
-            elif msg.get_type() != "BAD_DATA":
-                self._on_message(msg)
+            else:
+                if msg.get_type() != "BAD_DATA":
+                    self._on_message(msg)
+                with self._received:   # after the message is in the cache: see wait_received
+                    self.packets_received += 1
+                    self._received.notify_all()
             self._watch_heartbeat()
 
     def _on_message(self, msg) -> None:
         if self._tlog is not None:
-            self._tlog.write(msg.get_msgbuf())
+            self._tlog.write(msg.get_msgbuf(), self._unix_time_s())
         if not self._cache.handle(msg):
             return
         kind = msg.get_type()

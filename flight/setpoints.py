@@ -15,7 +15,10 @@ vehicle at or under ``speed_mps``:
   behind a fast clock slows the carrot instead of letting it jump.
 
 The stream rate is ``rate_hz`` per second of vehicle time (and at least per wall second), so a
-SITL at 10x still sees ``rate_hz`` setpoints per simulated second.
+SITL at 10x still sees ``rate_hz`` setpoints per simulated second. Without a thread of its own
+(``threaded=False``) the owner calls :meth:`PathStreamer.step` at ``rate_hz`` of vehicle time:
+a lockstep dry run's executive does so once a tick, so every setpoint is sent at a known
+simulated time.
 """
 from __future__ import annotations
 
@@ -51,7 +54,7 @@ class PathStreamer:
 
     def __init__(self, link: _Link, rate_hz: float = 10.0, *, lead_m: float = 0.5,
                  accel_mps2: float = 1.0, lag_gain_per_s: float = 1.0, arrive_radius_m: float = 0.3,
-                 velocity_feedforward: bool = True) -> None:
+                 velocity_feedforward: bool = True, threaded: bool = True) -> None:
         if rate_hz < MIN_RATE_HZ:
             raise ValueError(f"rate_hz must be at least {MIN_RATE_HZ:g} (ArduCopter GUIDED expects a stream)")
         self.link = link
@@ -61,6 +64,7 @@ class PathStreamer:
         self.lag_gain_per_s = lag_gain_per_s
         self.arrive_radius_m = arrive_radius_m
         self.velocity_feedforward = velocity_feedforward
+        self.threaded = threaded
         self._lock = threading.Lock()
         self._path: Polyline | None = None
         self._speed_mps = 0.0
@@ -99,7 +103,7 @@ class PathStreamer:
             self._carrot_speed_mps = float(np.clip(along_mps, 0.0, speed_mps))
             self._vehicle_s = 0.0
             self._last_vehicle_time_s = None
-        if self._thread is None:
+        if self.threaded and self._thread is None:
             self._stop.clear()
             self._thread = threading.Thread(target=self._run, name="path-streamer", daemon=True)
             self._thread.start()
@@ -126,7 +130,8 @@ class PathStreamer:
 
     @property
     def streaming(self) -> bool:
-        return self._thread is not None
+        with self._lock:
+            return self._path is not None
 
     @property
     def carrot_ned(self) -> np.ndarray | None:
@@ -164,6 +169,10 @@ class PathStreamer:
             if delay_s < 0:  # fell behind (a stalled machine): restart the schedule, no burst
                 next_tick, delay_s = time.monotonic(), 0.0
             self._stop.wait(delay_s)
+
+    def step(self) -> None:
+        """Advance the carrot and send one setpoint (``threaded=False``: the owner's clock)."""
+        self._tick()
 
     def _tick(self) -> float:
         """Advance and send one setpoint; returns the vehicle clock's rate against the wall."""

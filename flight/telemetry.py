@@ -1,5 +1,10 @@
 """The telemetry cache: what the vehicle last said about itself.
 
+Heartbeat ages and :meth:`TelemetryCache.wait_until` timeouts run on the cache's ``clock``: the
+wall clock on a real vehicle, the simulated clock in a lockstep dry run (where a loaded host
+stretches a simulated second over several wall seconds, and a link is lost when *simulated*
+seconds pass without a heartbeat, as it would be on the vehicle).
+
 Only the link's reader thread writes it (:meth:`TelemetryCache.handle`); everyone else reads
 immutable :class:`Telemetry` snapshots or waits for a condition on them. The cache locks onto the
 first HEARTBEAT that comes from an autopilot and ignores every other system (ground stations,
@@ -23,6 +28,7 @@ from flight.modes import is_armed, mode_name
 _STATUSTEXT_KEEP = 100
 _STATUSTEXT_CHUNK_LEN = 50  # a STATUSTEXT chunk shorter than this ends its text
 _UNKNOWN_MV = 0xFFFF
+WALL_CAP_FACTOR = 20.0
 
 # Flags ArduPilot's EKF must report before it can fly a position target (GUIDED's own check is
 # "has a horizontal position, absolute or relative"), and flags that mean the estimate is not
@@ -85,7 +91,11 @@ class Telemetry:
 class TelemetryCache:
     """Folds vehicle messages into the current state; thread-safe."""
 
-    def __init__(self) -> None:
+    def __init__(self, clock: Callable[[], float] = time.monotonic, *, vehicle_clock: bool = False) -> None:
+        self._clock = clock
+        # ``clock`` is the vehicle's own (simulated): a heartbeat is stamped with the vehicle time
+        # of the messages around it, not with when this thread got round to reading it.
+        self._vehicle_clock = vehicle_clock
         self._changed = threading.Condition()
         self.vehicle_ids: tuple[int, int] | None = None   # (system, component) of the autopilot
         self._position_ned = _frozen([math.nan] * 3)
@@ -109,8 +119,11 @@ class TelemetryCache:
     # --- writer side (reader thread only) -------------------------------------------------------
 
     def handle(self, msg, now_monotonic_s: float | None = None) -> bool:
-        """Fold one received message in; returns whether it came from the vehicle."""
-        now = time.monotonic() if now_monotonic_s is None else now_monotonic_s
+        """Fold one received message in; returns whether it came from the vehicle.
+
+        ``now_monotonic_s`` stands for both clocks (the wall's and the cache's) when given."""
+        wall_s = time.monotonic() if now_monotonic_s is None else now_monotonic_s
+        now = self._clock() if now_monotonic_s is None else now_monotonic_s
         source = (msg.get_srcSystem(), msg.get_srcComponent())
         with self._changed:
             if self.vehicle_ids is None:
@@ -124,7 +137,7 @@ class TelemetryCache:
             time_boot_ms = getattr(msg, "time_boot_ms", None)
             if time_boot_ms:
                 self._vehicle_time_s = time_boot_ms / 1000.0
-                self._clock_rate.add(now, self._vehicle_time_s)
+                self._clock_rate.add(wall_s, self._vehicle_time_s)
             handler = self._HANDLERS.get(msg.get_type())
             if handler is not None:
                 handler(self, msg, now)
@@ -134,6 +147,8 @@ class TelemetryCache:
     def _on_heartbeat(self, msg, now: float) -> None:
         self._custom_mode = msg.custom_mode
         self._base_mode = msg.base_mode
+        if self._vehicle_clock and math.isfinite(self._vehicle_time_s):
+            now = self._vehicle_time_s
         self._heartbeat_monotonic_s = now
         self._heartbeat_count += 1
 
@@ -199,7 +214,7 @@ class TelemetryCache:
 
     def _snapshot_locked(self) -> Telemetry:
         last_hb = self._heartbeat_monotonic_s
-        now = time.monotonic()
+        now = self._clock()
         return Telemetry(
             position_ned=self._position_ned,
             velocity_ned=self._velocity_ned,
@@ -213,24 +228,31 @@ class TelemetryCache:
             heartbeat_age_s=math.inf if last_hb is None else now - last_hb,
             heartbeat_count=self._heartbeat_count,
             vehicle_time_s=self._vehicle_time_s,
-            vehicle_clock_rate=self._clock_rate.rate(now),
+            vehicle_clock_rate=self._clock_rate.rate(time.monotonic()),
             ekf_flags=self._ekf_flags,
             position_ok=self._local_position_seen and ekf_position_ok(self._ekf_flags),
         )
 
-    def wait_until(self, predicate: Callable[[Telemetry], bool], timeout_s: float) -> Telemetry | None:
-        """Block until ``predicate(snapshot)`` holds (returns that snapshot) or ``timeout_s`` passes."""
-        deadline = time.monotonic() + timeout_s
+    def wait_until(self, predicate: Callable[[Telemetry], bool], timeout_s: float, *,
+                   on_clock: bool = False) -> Telemetry | None:
+        """Block until ``predicate(snapshot)`` holds (returns that snapshot) or ``timeout_s`` passes.
+
+        ``timeout_s`` is wall seconds, or (``on_clock``) seconds of the cache's clock, for waits
+        on what the vehicle does in its own time (a mode shown by the next heartbeat, a climb);
+        those still give up after ``WALL_CAP_FACTOR`` times as many wall seconds, should that
+        clock stop."""
+        wall_deadline = time.monotonic() + (timeout_s * WALL_CAP_FACTOR if on_clock else timeout_s)
+        clock_deadline = self._clock() + timeout_s if on_clock else math.inf
         with self._changed:
             while True:
                 snapshot = self._snapshot_locked()
                 if predicate(snapshot):
                     return snapshot
-                remaining = deadline - time.monotonic()
-                if remaining <= 0:
+                remaining = wall_deadline - time.monotonic()
+                if remaining <= 0 or self._clock() >= clock_deadline:
                     return None
                 # Wake at least every 0.1 s: predicates on heartbeat_age_s change without messages.
-                self._changed.wait(min(remaining, 0.1))
+                self._changed.wait(min(remaining, 0.1 if not on_clock else 0.01))
 
     @property
     def statustext_seq(self) -> int:

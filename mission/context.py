@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -53,6 +53,22 @@ class MissionClock:
             return vehicle_s + self._offset_s
 
 
+class SimulatedClock:
+    """The mission's time in a lockstep dry run: the simulator's own clock, read in-process.
+
+    No wall-clock fallback: in lockstep the clock stands still only while the executive holds
+    it (a slow frame or plan), and that pause must not count as mission time.
+    """
+
+    speedup = 1.0
+
+    def __init__(self, time_s: Callable[[], float]) -> None:
+        self._time_s = time_s
+
+    def now_s(self) -> float:
+        return self._time_s()
+
+
 @dataclass
 class Frame:
     """The latest camera frame the perception saw, with the camera pose it was taken at."""
@@ -69,11 +85,13 @@ class MissionContext:
     link: Any = None               # flight.link.VehicleLink
     streamer: Any = None           # flight.setpoints.PathStreamer
     planner: Any = None            # planner.api.Planner
-    clock: MissionClock | None = None
+    clock: MissionClock | SimulatedClock | None = None
     latest_frame: Frame | None = None
     workers: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(
         max_workers=2, thread_name_prefix="mission-work"))
     events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
+    # Computations started this tick (plans): a lockstep dry run finishes them before its clock moves.
+    computing: list[Future] = field(default_factory=list)
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0
@@ -87,9 +105,22 @@ class MissionContext:
         except Exception as error:  # a dead link cannot take the hold setpoint: the failsafe will act
             logging.getLogger(__name__).warning("could not hold: %s", error)
 
-    def submit(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Future:
-        """Run slow work (commands that wait for acks, planning) beside the tree."""
-        return self.workers.submit(fn, *args, **kwargs)
+    def submit(self, fn: Callable[..., Any], *args: Any, compute: bool = False) -> Future:
+        """Run slow work (commands that wait for acks, planning) beside the tree.
+
+        ``compute``: pure computation (a plan), which takes wall time but no vehicle time; a
+        lockstep dry run waits for it before the simulated clock moves on (:meth:`finish_computing`).
+        Never for work that waits on the vehicle (an ack, a heartbeat): that needs the clock to move.
+        """
+        future = self.workers.submit(fn, *args)
+        if compute:
+            self.computing.append(future)
+        return future
+
+    def finish_computing(self) -> None:
+        """Wait for every computation started so far."""
+        futures, self.computing = self.computing, []
+        wait(futures)
 
     def record(self, **event: Any) -> None:
         self.events.append({"time_s": round(self.now_s(), 3), **event})

@@ -3,7 +3,13 @@ the pose the autopilot reports and the world's ground truth scoring the flight.
 
 Without ``connect`` the built-in SITL starts on loopback, configured like the indoor vehicle
 the missions are written for: the GCS failsafe on, ``RTL_ALT`` under the arena's ceiling, a
-short EKF warm-up.
+short EKF warm-up; and it runs in lockstep with the executive (:mod:`sim.sitl.lockstep`).
+
+Why in one process: the built-in SITL already runs on a thread of the dry run, so the lockstep
+is a shared condition variable rather than a protocol of its own, the executive reads the
+simulated clock directly, and MAVLink still carries everything the vehicle is told or tells.
+An external SITL (``connect``) keeps its own clock: that dry run, like a real flight, is
+paced by the wall clock and is only as reproducible as the host is idle.
 """
 from __future__ import annotations
 
@@ -22,24 +28,28 @@ from perception.camera import CameraIntrinsics
 log = logging.getLogger(__name__)
 
 EKF_READY_S = 2.0
+GCS_TIMEOUT_S = 5.0        # ArduCopter's FS_GCS_TIMEOUT default
+# Where the built-in SITL's clock holds for the executive's first tick: the EKF is ready and the
+# link has had the position estimate streamed for a second (see sim.sitl.lockstep).
+LOCKSTEP_START_S = EKF_READY_S + 1.0
 RTL_ALT_M = 3.0            # over the low obstacles, under a hall's ceiling
 CEILING_CLEARANCE_M = 0.5
 MIN_ACK_TIMEOUT_S = 0.25   # wall seconds: a loaded host must still answer within it
-GCS_HEARTBEATS_PER_TIMEOUT = 3
-# The handover vehicle's pack: at the SITL's 28 A hover draw it lasts about 10 minutes.
-BATTERY_CAPACITY_MAH = 5000
+# The handover vehicle's pack, sized like a real one: a 3S 10 Ah LiPo (a 2.5 kg quad that draws
+# the reference's 28 A in hover carries one) lasts 21 minutes to empty, 15 above a 30% reserve:
+# twice the longest shipped mission (accident_response, about 7 minutes), as a field team plans.
+BATTERY_CAPACITY_MAH = 10000
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 
 
-def sitl_params(mission: Mission, ceiling_m: float, speedup: float = 1.0) -> dict[str, float]:
-    """The built-in SITL's parameters for this mission, at this speed-up.
+def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
+    """The built-in SITL's parameters for this mission.
 
-    The link's heartbeat goes out once a second of *wall* time, so a SITL running K times faster
-    sees one every K simulated seconds: the GCS failsafe's timeout scales with K to stay a few
-    heartbeats long (within ArduPilot's 2 to 120 s range).
+    In lockstep the link's heartbeat goes out once a second of *simulated* time, so the GCS
+    failsafe keeps ArduCopter's default timeout (5 s: five heartbeats) at any speed-up.
     """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
-    gcs_timeout_s = min(120.0, max(5.0, GCS_HEARTBEATS_PER_TIMEOUT * speedup))
+    gcs_timeout_s = GCS_TIMEOUT_S
     # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
     return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
             "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
@@ -86,16 +96,18 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
     from common.signing import load_signing_key
     from sim.faults_config import estimate_error_ned
     from sim.sitl import SitlAutopilot, SitlConfig
+    from sim.sitl.lockstep import Lockstep
 
-    params = sitl_params(mission, world.arena.ceiling_m, speedup)
+    params = sitl_params(mission, world.arena.ceiling_m)
     params.update(faults.sitl_params() if faults is not None else {})
     params.update(sitl_params_override or {})
     config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
                         params=params, seed=seed)
     key_file = mission.vehicle.signing_key_file
+    lockstep = Lockstep(hold_at_s=LOCKSTEP_START_S, speedup=speedup)
     sitl = SitlAutopilot(listen="tcpin:127.0.0.1:0", speedup=speedup, config=config,
                          faults=faults.sitl_faults() if faults is not None else None,
-                         signing_key=load_signing_key(key_file) if key_file else None)
+                         signing_key=load_signing_key(key_file) if key_file else None, lockstep=lockstep)
     if sitl_faults is not None:
         sitl_faults(sitl)
     sitl.start()
@@ -107,6 +119,8 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         # a loaded host still meets), a lost ack costs the simulated flight seconds, not minutes.
         return fly(mission, sitl.connect_url, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,
                    progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise,
-                   ack_timeout_s=max(MIN_ACK_TIMEOUT_S, 1.0 / speedup))
+                   ack_timeout_s=max(MIN_ACK_TIMEOUT_S, 1.0 / speedup), lockstep=lockstep)
     finally:
+        lockstep.release()
         sitl.stop()
+        lockstep.close()

@@ -4,6 +4,13 @@ Each tick it copies the vehicle's telemetry onto the blackboard, hands the pose 
 perception loop and posts its latest targets, ticks the tree, and writes the tick to
 ``tree.jsonl``. It ends when the tree does (the mission flown, or the safe state reached), on
 SIGINT/SIGTERM (the vehicle is sent to RTL or LAND first), or when ``max_duration_s`` runs out.
+
+With a ``lockstep`` (a dry run's built-in SITL, :mod:`sim.sitl.lockstep`) the tick runs on the
+simulated clock and holds it: each tick waits until the SITL has reached the tick's time and
+the link has read everything it sent by then, and after the tick the path streamer's setpoint
+goes out, the camera frame and any plan started in the tick are finished, and only then is the
+clock granted the next tick. A frame or a plan thus takes one tick of simulated time whatever
+it took the host, and a run does the same thing on a loaded host as on an idle one.
 """
 from __future__ import annotations
 
@@ -23,7 +30,7 @@ from py_trees.common import Access, Status
 
 from mission import blackboard as bb
 from mission.behaviours.guards import LINK_LOST
-from mission.context import MissionClock, MissionContext
+from mission.context import MissionClock, MissionContext, SimulatedClock
 from mission.geometry import horizontal_distance_m
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
@@ -31,6 +38,9 @@ from mission.tree import FLY_NAME, build_tree
 log = logging.getLogger(__name__)
 
 TICK_PERIOD_S = 0.1
+# Wall seconds to wait for the telemetry the SITL sent before ticking without it (loopback:
+# only a link that is going down makes this run out).
+LOCKSTEP_TELEMETRY_WAIT_S = 5.0
 
 OUTCOME_SUCCEEDED = "succeeded"
 OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
@@ -56,8 +66,9 @@ class GroundTruth:
 class Executive:
     def __init__(self, ctx: MissionContext, log_dir: Path, *, perception: Any = None,
                  ground_truth: GroundTruth | None = None, max_duration_s: float = 1800.0,
-                 progress: Callable[[str], None] | None = None) -> None:
+                 progress: Callable[[str], None] | None = None, lockstep: Any = None) -> None:
         self.ctx = ctx
+        self.lockstep = lockstep
         self.log_dir = Path(log_dir)
         self.perception = perception
         self.ground_truth = ground_truth
@@ -78,12 +89,16 @@ class Executive:
         if ctx.mission.world_path is not None:  # the world as flown, for ``inspect --plot``
             shutil.copyfile(ctx.mission.world_path, self.log_dir / WORLD_FILE)
         py_trees.blackboard.Blackboard.clear()
+        if self.lockstep is not None:
+            ctx.clock = SimulatedClock(self.lockstep.time_s)
         ctx.clock = ctx.clock or MissionClock(ctx.link.vehicle_time_s)
         writer = py_trees.blackboard.Client(name="Executive")
         for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED, bb.DETECTIONS):
             writer.register_key(key=key, access=Access.WRITE)
         writer.set(bb.SAFETY_TRIPPED, None)
         writer.set(bb.LOOK_FOR, None)
+        if self.lockstep is not None:   # the first tick at the time the SITL holds for it
+            self.lockstep.wait_reached(self.lockstep.hold_at_s)
         root = build_tree(ctx.mission, ctx)
         fly = next(node for node in root.children if node.name == FLY_NAME)
         tree_log = TreeLog(self.log_dir / TREE_LOG, root)
@@ -117,7 +132,11 @@ class Executive:
                 tick += 1
                 if root.status in (Status.SUCCESS, Status.FAILURE):
                     break
+                if self.lockstep is not None:
+                    self._finish_tick(next_tick_s)
         finally:
+            if self.lockstep is not None:
+                self.lockstep.release()   # what follows (the safe state, landing) runs freely
             restore()
             tree_log.close()
         if outcome == OUTCOME_INTERRUPTED:
@@ -136,12 +155,30 @@ class Executive:
 
     def _wait_until(self, tick_s: float) -> float:
         """Sleep (briefly, on the wall clock) until the mission clock reaches ``tick_s``."""
+        if self.lockstep is not None:
+            _, packets_sent = self.lockstep.wait_reached(tick_s)
+            if not self.ctx.link.wait_received(packets_sent, LOCKSTEP_TELEMETRY_WAIT_S):
+                log.warning("lockstep: telemetry up to %.2f s not all received", tick_s)
+            return self.ctx.now_s()
         while True:
             now_s = self.ctx.now_s()
             if now_s >= tick_s or self._interrupted.is_set():
                 return now_s
             speedup = self.ctx.clock.speedup if self.ctx.clock is not None else 1.0
             time.sleep(min(0.02, max(0.0005, (tick_s - now_s) / max(speedup, 1.0))))
+
+    def _finish_tick(self, next_tick_s: float) -> None:
+        """Lockstep: send this tick's setpoint, finish the work it started, grant the next tick."""
+        ctx = self.ctx
+        if ctx.streamer is not None and not ctx.streamer.threaded:
+            try:
+                ctx.streamer.step()
+            except Exception as error:  # noqa: BLE001 - as the streaming thread: the link may come back
+                log.warning("setpoint not sent: %s", error)
+        if self.perception is not None:
+            self.perception.finish()
+        ctx.finish_computing()
+        self.lockstep.grant(next_tick_s, ctx.link.packets_sent)
 
     def _post_vehicle_state(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
         link = self.ctx.link

@@ -31,8 +31,13 @@ def make_detector(mission: Mission, seed: int, oracle_noise: Any = None) -> Any:
 
 def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrinsics, log_dir: Path, *,
         seed: int = 0, ground_truth: GroundTruth | None = None, progress=None,
-        max_duration_s: float = 1800.0, oracle_noise: Any = None, ack_timeout_s: float = 1.0) -> dict:
+        max_duration_s: float = 1800.0, oracle_noise: Any = None, ack_timeout_s: float = 1.0,
+        lockstep: Any = None) -> dict:
     """Connect to the vehicle at ``url`` and fly the mission; returns the flight summary.
+
+    ``lockstep`` (a :class:`sim.sitl.lockstep.Lockstep` shared with a built-in SITL in this
+    process) puts the link, the path streamer and the executive on the simulated clock; a real
+    vehicle or an external SITL flies without one, on the wall clock.
 
     Raises :class:`flight.errors.LinkError` when the link cannot be opened or the vehicle never
     reports a position estimate.
@@ -44,23 +49,29 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
     log_dir.mkdir(parents=True, exist_ok=True)
     key_file = mission.vehicle.signing_key_file
     link = VehicleLink(url, tlog_path=log_dir / TLOG, link_timeout_s=mission.safety.link_timeout_s,
-                       signing_key=load_signing_key(key_file) if key_file else None, ack_timeout_s=ack_timeout_s)
+                       signing_key=load_signing_key(key_file) if key_file else None, ack_timeout_s=ack_timeout_s,
+                       clock=lockstep.time_s if lockstep is not None else None)
+    if lockstep is not None:
+        lockstep.follow(lambda: link.packets_received)
     link.connect(timeout_s=CONNECT_TIMEOUT_S)
     ctx = MissionContext(mission)
     perception = None
     try:
         link.wait_position_estimate(timeout_s=POSITION_TIMEOUT_S)
         ctx.link = link
-        ctx.streamer = PathStreamer(link)
+        # in lockstep the executive sends each setpoint in its tick, at a known simulated time
+        ctx.streamer = PathStreamer(link, threaded=lockstep is None)
         ctx.planner = ApproachPlanner(mission.planner.kind, intrinsics, sampling_steps=mission.planner.sampling_steps)
         perception = PerceptionLoop(capture, make_detector(mission, seed, oracle_noise), intrinsics,
                                     confidence_min=mission.perception.confidence_min,
                                     coast_s=mission.perception.coast_s,
                                     match_radius_m=mission.perception.match_radius_m)
         executive = Executive(ctx, log_dir, perception=perception, ground_truth=ground_truth,
-                              progress=progress, max_duration_s=max_duration_s)
+                              progress=progress, max_duration_s=max_duration_s, lockstep=lockstep)
         return executive.run()
     finally:
+        if lockstep is not None:
+            lockstep.release()
         ctx.stop_flying()
         if perception is not None:
             perception.close()

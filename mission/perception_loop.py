@@ -1,13 +1,18 @@
 """Perception beside the tree: frame at the reported pose → detect → pick the target → track.
 
-Each tick the executive offers the latest telemetry; when the previous frame's work is done
-the next one starts on the perception worker, so a slow detector lowers the perception rate
-but never the tick rate. Results come back as plain per-role target states for the blackboard.
+Each tick the executive offers the latest telemetry; a frame is taken every
+``1 / frame_rate_hz`` seconds of the *vehicle's* clock (a camera's fixed rate, not as fast as
+the host happens to manage), and its work runs on the perception worker, so a slow detector
+never lowers the tick rate. On a real flight a frame that falls due while the last one is still
+being worked on is skipped; in a lockstep dry run the executive waits for the work
+(:meth:`PerceptionLoop.finish`) before the simulated clock moves on, so every due frame is
+taken and its result is posted one tick later, however loaded the host. Results come back as
+plain per-role target states for the blackboard.
 """
 from __future__ import annotations
 
 import logging
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -20,12 +25,18 @@ from perception.tracker import GoalTracker, TrackerConfig
 
 log = logging.getLogger(__name__)
 
+# The camera's rate on the vehicle clock. A D455 streams 30 fps; the pipeline here (render or
+# read, detect, locate, track) takes a frame every fifth of a second, which keeps a person
+# confirmed (CONFIRM_FRAMES) within 0.6 s and costs a campaign's 2-core host what it can afford.
+FRAME_RATE_HZ = 5.0
 TRACKING_TIMEOUT_S = 1.5
 # A new track is only "tracking" after this many frames agree: one stray box is not a person.
 CONFIRM_FRAMES = 3
 # While the person is hidden the filter's uncertainty grows; allow it to grow this far before
 # the track counts as lost, so the coast time (not the covariance) bounds the coast.
 COAST_MAX_STD_M = 5.0
+# Ticks come at 0.1 s steps of a float clock: a frame due "now" is taken a hair early.
+FRAME_TIME_SLACK_S = 1e-6
 
 
 @dataclass(frozen=True)
@@ -41,6 +52,15 @@ class Capture:
 CaptureFn = Callable[[Any, float], Capture]
 
 
+def frame_blind(frame: Frame | None) -> bool:
+    """No frame yet, a depth image with no valid pixel, or (a camera without depth) a black image."""
+    if frame is None:
+        return True
+    if frame.depth_m is not None:
+        return not np.any(frame.depth_m > 0)
+    return int(frame.rgb.max(initial=0)) < 8
+
+
 @dataclass
 class PerceptionResult:
     frame: Frame
@@ -51,7 +71,8 @@ class PerceptionResult:
 class PerceptionLoop:
     def __init__(self, capture: CaptureFn, detector: Any, intrinsics: CameraIntrinsics, *,
                  mount: CameraMount = CameraMount(), confidence_min: float = 0.4,
-                 coast_s: float = 8.0, match_radius_m: float = 4.0) -> None:
+                 coast_s: float = 8.0, match_radius_m: float = 4.0,
+                 frame_rate_hz: float = FRAME_RATE_HZ) -> None:
         self.capture = capture
         self.detector = detector
         self.intrinsics = intrinsics
@@ -68,10 +89,13 @@ class PerceptionLoop:
         self.detections_ne: dict[str, tuple[float, list[float]]] = {}  # role -> (time, goal) the filter last took
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
         self._future: Future | None = None
+        self.frame_period_s = 1.0 / frame_rate_hz
+        self._next_frame_s: float | None = None
         self.frames = 0
 
     def offer(self, telemetry: Any, t_s: float, look_for: dict | None) -> PerceptionResult | None:
-        """Start work on a new frame if the last one is done; return the last one's result."""
+        """Collect the last frame's result if its work is done, and take a new frame if one is
+        due at ``t_s`` (vehicle time) and the worker is free."""
         result = None
         if self._future is not None:
             if not self._future.done():
@@ -82,8 +106,19 @@ class PerceptionLoop:
                 log.warning("perception failed: %s", error)
             else:
                 result = future.result()
-        self._future = self._worker.submit(self._perceive, telemetry, t_s, dict(look_for) if look_for else None)
+        if self._next_frame_s is None:
+            self._next_frame_s = t_s
+        if t_s >= self._next_frame_s - FRAME_TIME_SLACK_S:
+            # The next frame is due a period on; frames missed while the worker was busy are skipped.
+            missed = max(0, int((t_s - self._next_frame_s) / self.frame_period_s + FRAME_TIME_SLACK_S))
+            self._next_frame_s += (missed + 1) * self.frame_period_s
+            self._future = self._worker.submit(self._perceive, telemetry, t_s, dict(look_for) if look_for else None)
         return result
+
+    def finish(self) -> None:
+        """Wait for the frame being worked on (a lockstep dry run's clock waits for it)."""
+        if self._future is not None:
+            wait([self._future])
 
     def close(self) -> None:
         self._worker.shutdown(wait=True, cancel_futures=True)
@@ -94,8 +129,10 @@ class PerceptionLoop:
         shot = self.capture(pose, t_s)
         if shot.people is not None and hasattr(self.detector, "set_ground_truth"):
             self.detector.set_ground_truth(shot.people)
-        detections = [d for d in self.detector.detect(shot.rgb) if d.confidence >= self.confidence_min]
         frame = Frame(shot.rgb, shot.depth_m, pose, t_s)
+        # a dark frame (a camera dropout) shows nobody: whatever a detector reports on it is noise
+        detections = [] if frame_blind(frame) else [
+            d for d in self.detector.detect(shot.rgb) if d.confidence >= self.confidence_min]
         if look_for is not None:
             self._track(look_for, detections, frame)
         self.frames += 1

@@ -1,7 +1,7 @@
 """The search pattern never flies blind: a dark camera holds the vehicle where it is."""
 import numpy as np
 
-from mission.behaviours.find import camera_blind
+from mission.perception_loop import frame_blind
 from mission.context import Frame
 
 
@@ -10,10 +10,10 @@ def _frame(rgb_value: int, depth_value: float | None) -> Frame:
     return Frame(rgb=np.full((4, 4, 3), rgb_value, dtype=np.uint8), depth_m=depth, pose=None, time_s=0.0)
 
 
-def test_camera_blind_reads_depth_when_there_is_depth_and_the_image_otherwise():
-    assert camera_blind(None)
-    assert camera_blind(_frame(0, 0.0))          # a dropout: black, no valid depth
-    assert camera_blind(_frame(120, 0.0))        # depth camera failed: no valid pixel
-    assert not camera_blind(_frame(0, 3.0))      # a dark room the depth still sees
-    assert not camera_blind(_frame(90, None))    # an RGB-only camera with a picture
-    assert camera_blind(_frame(0, None))         # an RGB-only camera gone black
+def test_frame_blind_reads_depth_when_there_is_depth_and_the_image_otherwise():
+    assert frame_blind(None)
+    assert frame_blind(_frame(0, 0.0))          # a dropout: black, no valid depth
+    assert frame_blind(_frame(120, 0.0))        # depth camera failed: no valid pixel
+    assert not frame_blind(_frame(0, 3.0))      # a dark room the depth still sees
+    assert not frame_blind(_frame(90, None))    # an RGB-only camera with a picture
+    assert frame_blind(_frame(0, None))         # an RGB-only camera gone black

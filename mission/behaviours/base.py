@@ -44,8 +44,8 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
 class Job:
     """One piece of slow work running beside the tree, polled from ``update()``."""
 
-    def __init__(self, ctx: MissionContext, fn: Callable[..., Any], *args: Any) -> None:
-        self.future: Future = ctx.submit(fn, *args)
+    def __init__(self, ctx: MissionContext, fn: Callable[..., Any], *args: Any, compute: bool = False) -> None:
+        self.future: Future = ctx.submit(fn, *args, compute=compute)
 
     @property
     def running(self) -> bool:

@@ -13,8 +13,9 @@ from py_trees.common import Status
 
 from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
-from mission.context import Frame, MissionContext
-from mission.geometry import standoff_point_ned, yaw_towards_rad
+from mission.context import MissionContext
+from mission.geometry import clip_to_fence, standoff_point_inside, yaw_towards_rad
+from mission.perception_loop import frame_blind
 from mission.proximity import DepthProximity
 from mission.schema import Geofence
 
@@ -91,7 +92,8 @@ class CoastToLastKnownGoal(MissionBehaviour):
             self.ctx.link.send_position_target_ned(self.hold_ned, yaw_rad=yaw_towards_rad(self.hold_ned, goal_ned))
             self.feedback_message = f"holding: something inside the stand-off ahead, unseen for {unseen_s:.1f} s"
             return Status.RUNNING
-        aim_ned = standoff_point_ned(goal_ned, position_ned, self.standoff_m + STANDOFF_MARGIN_M)
+        aim_ned = standoff_point_inside(goal_ned, position_ned, self.standoff_m + STANDOFF_MARGIN_M,
+                                        self.ctx.mission.safety.geofence)
         if self.flying_to_ne is None or np.linalg.norm(aim_ned[:2] - self.flying_to_ne) > COAST_REPATH_M:
             self.ctx.streamer.fly_path(np.array([position_ned, aim_ned]), self.ctx.mission.vehicle.speed_mps,
                                        yaw_rad=yaw_towards_rad(position_ned, goal_ned))
@@ -174,11 +176,7 @@ class ExpandingSquare(MissionBehaviour):
 
     def initialise(self) -> None:
         down_m = -self.ctx.mission.vehicle.altitude_m
-        points_ne = square_pattern_ne(self.site_ne, self.spacing_m, self.legs)
-        if self.fence is not None:
-            margin_m = 0.5
-            points_ne[:, 0] = np.clip(points_ne[:, 0], self.fence.north_min_m + margin_m, self.fence.north_max_m - margin_m)
-            points_ne[:, 1] = np.clip(points_ne[:, 1], self.fence.east_min_m + margin_m, self.fence.east_max_m - margin_m)
+        points_ne = clip_to_fence(square_pattern_ne(self.site_ne, self.spacing_m, self.legs), self.fence)
         self.corners_ned = np.column_stack([points_ne, np.full(len(points_ne), down_m)])
         self.leg = 0
         self.holding_blind = False
@@ -193,7 +191,7 @@ class ExpandingSquare(MissionBehaviour):
                                    yaw_rad=yaw_rad)
 
     def update(self) -> Status:
-        if camera_blind(self.ctx.latest_frame):
+        if frame_blind(self.ctx.latest_frame):
             # A pattern flown without eyes can take the vehicle into the very person it looks
             # for: hold until the camera sees again (the step's time limit ends a long blackout).
             if not self.holding_blind:
@@ -229,15 +227,6 @@ class NotFound(MissionBehaviour):
     def update(self) -> Status:
         self.feedback_message = f"no {self.role} found near {self.near} after the search"
         return Status.FAILURE
-
-
-def camera_blind(frame: Frame | None) -> bool:
-    """No frame yet, a depth image with no valid pixel, or (a camera without depth) a black image."""
-    if frame is None:
-        return True
-    if frame.depth_m is not None:
-        return not np.any(frame.depth_m > 0)
-    return int(frame.rgb.max(initial=0)) < 8
 
 
 def square_pattern_ne(centre_ne: np.ndarray, spacing_m: float, legs: int) -> np.ndarray:

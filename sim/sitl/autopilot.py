@@ -4,7 +4,9 @@ One thread runs everything: it reads what the client sent, steps the vehicle at
 ``physics_rate_hz`` of simulated time, sends the telemetry that falls due and publishes a
 ground-truth :class:`VehicleState`. The simulated clock runs ``speedup`` times faster than the
 wall clock (it slows down rather than skip if the host cannot keep up); ``time_boot_ms`` in
-every message is that clock.
+every message is that clock. With a :class:`~sim.sitl.lockstep.Lockstep` the clock only
+runs as far as the client granted (a dry run's executive: see that module), and the grants
+keep to the speed-up; a loaded host only makes the flight take longer in wall time.
 """
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from sim.sitl.commands import CommandHandler
 from sim.sitl.config import SitlConfig
 from sim.sitl.faults import SitlFaults
 from sim.sitl.inbound import COMPONENT_ID, SYSTEM_ID, InboundHandler
+from sim.sitl.lockstep import TIME_EPSILON_S, Lockstep
 from sim.sitl.params import ParamStore
 from sim.sitl.signing import enable_signing
 from sim.sitl.state import VehicleState
@@ -38,6 +41,11 @@ log = logging.getLogger(__name__)
 # Wall time the loop sleeps on the socket between batches (it wakes at once when data arrives).
 # Messages carry the simulated time, so batching a few milliseconds costs nothing in accuracy.
 LOOP_WAIT_S = 0.005
+# In lockstep, wall seconds to wait for packets the client says it has sent before stepping
+# without them (they are on loopback: only a broken client makes this wait run out).
+LOCKSTEP_READ_WAIT_S = 2.0
+# Simulated seconds the lockstep's free-running boot steps at most between looks at the client.
+LOCKSTEP_BOOT_STEP_S = 0.1
 # Catch up at most this much wall time in one batch: a host stalled for longer makes the
 # simulated clock slow down (a consistent clock) rather than jump ahead.
 MAX_CATCH_UP_WALL_S = 0.2
@@ -56,6 +64,7 @@ class _PacketWriter:
         if transport is None or self._ap.faults.drops_outgoing(self._ap.sim_time_s):
             return
         transport.send(bytes(data))
+        self._ap.packets_sent += 1
 
 
 class SitlAutopilot:
@@ -67,7 +76,8 @@ class SitlAutopilot:
     def __init__(self, listen: str = "tcpin:127.0.0.1:5760", speedup: float = 1.0,
                  config: SitlConfig | None = None,
                  world_home: Sequence[float] | np.ndarray | None = None,
-                 faults: SitlFaults | None = None, signing_key: bytes | None = None) -> None:
+                 faults: SitlFaults | None = None, signing_key: bytes | None = None,
+                 lockstep: Lockstep | None = None) -> None:
         if not (speedup > 0 and math.isfinite(speedup)):
             raise InputError(f"speedup must be a positive number, got {speedup}", field="speedup")
         self.config = copy.deepcopy(config) if config is not None else SitlConfig()
@@ -81,6 +91,9 @@ class SitlAutopilot:
         except KeyError as error:
             raise InputError(str(error.args[0]), field="params") from None
         self.statustexts: list[tuple[float, int, str]] = []
+        self.lockstep = lockstep
+        self.packets_sent = 0        # handed to the transport (what fault injection let through)
+        self.packets_received = 0    # parsed from the client (before fault injection drops any)
         self._transport: Transport | None = None
         self.mav = mavlink.MAVLink(_PacketWriter(self), srcSystem=SYSTEM_ID, srcComponent=COMPONENT_ID)
         self.mav.robust_parsing = True
@@ -91,6 +104,8 @@ class SitlAutopilot:
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._reboot_requested = False
+        self._lockstep_read_since: float | None = None
+        self._lockstep_stepping = False
         self._deferred_texts: list[Any] | None = None
         self._boot()
 
@@ -180,6 +195,20 @@ class SitlAutopilot:
             if target_s - self.vehicle.now_s > max_batch_s:
                 target_s = self.vehicle.now_s + max_batch_s
                 wall0, sim0 = time.monotonic(), target_s
+            limit_s = self._lockstep_limit_s()
+            if (limit_s is not None and not self._lockstep_stepping
+                    and limit_s > self.lockstep.hold_at_s + TIME_EPSILON_S):
+                # The first grant: restart the telemetry streams here, so their phase does not
+                # depend on when (in the free-running boot) the client's rate requests arrived.
+                self._lockstep_stepping = True
+                self.streams.restart()
+            if limit_s is not None and self._lockstep_stepping:
+                # in lockstep the grant paces the clock: step all of it at once, so what the
+                # client sends lands between grants, at a simulated time the grant decides
+                target_s = limit_s + TIME_EPSILON_S
+            elif limit_s is not None:   # the boot, up to the hold: at the speed-up, in small
+                # steps the client keeps up with (a stalled host must not make it one big jump)
+                target_s = min(target_s, limit_s + TIME_EPSILON_S, self.vehicle.now_s + LOCKSTEP_BOOT_STEP_S)
             vehicle = self.vehicle
             while vehicle.now_s + dt <= target_s:
                 vehicle.step(dt)
@@ -189,8 +218,36 @@ class SitlAutopilot:
                     self._send_due()
                     next_check_s = vehicle.now_s + SCHEDULE_TICK_S
             self.publish_state()
+            if self.lockstep is not None:
+                if limit_s is not None:   # once released, pace the speed-up from here
+                    wall0, sim0 = time.monotonic(), vehicle.now_s
+                self.lockstep.publish(vehicle.now_s, self.packets_sent)
+                self.lockstep.drain()
             if self._transport is not None:
-                self._transport.wait(LOOP_WAIT_S)
+                self._transport.wait(LOOP_WAIT_S, also=() if self.lockstep is None else (self.lockstep,))
+
+    def _lockstep_limit_s(self) -> float | None:
+        """How far the clock may run now: ``None`` without lockstep (or once it is released);
+        the current time until a client is connected and has been read up to its last grant."""
+        lockstep = self.lockstep
+        if lockstep is None:
+            return None
+        limit_s = lockstep.limit_s
+        if limit_s is None:
+            return None
+        if (self._transport is None or not self._transport.connected
+                or lockstep.client_behind(self.packets_sent)):
+            return self.vehicle.now_s
+        if self.packets_received < lockstep.client_packets:
+            if self._lockstep_read_since is None:
+                self._lockstep_read_since = time.monotonic()
+            if time.monotonic() - self._lockstep_read_since < LOCKSTEP_READ_WAIT_S:
+                return self.vehicle.now_s
+            log.warning("lockstep: %d packets the client sent never arrived; stepping on",
+                        lockstep.client_packets - self.packets_received)
+            self.packets_received = lockstep.client_packets
+        self._lockstep_read_since = None
+        return limit_s
 
     def _send_due(self) -> None:
         now = self.vehicle.now_s
@@ -250,6 +307,7 @@ class SitlAutopilot:
         if not data:
             return
         messages = self.mav.parse_buffer(data) or []
+        self.packets_received += len(messages)
         for msg in messages:
             if self.faults.drops_incoming(self.vehicle.now_s):
                 continue

@@ -63,6 +63,10 @@ class StreamScheduler:
         known = ["HEARTBEAT"] + [name for names in STREAM_GROUPS.values() for name in names]
         return known + [name for name in self._override_s if name not in known]
 
+    def restart(self) -> None:
+        """Every message due at once, each period counted from there."""
+        self._next_due_s.clear()
+
     def due(self, now_s: float) -> list[str]:
         """Messages due at ``now_s``; each is scheduled one period on (no burst after a stall)."""
         out = []

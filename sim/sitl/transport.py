@@ -10,6 +10,7 @@ from __future__ import annotations
 import errno
 import select
 import socket
+from typing import Any, Sequence
 
 from common.errors import InputError
 
@@ -43,10 +44,10 @@ class Transport:
     def send(self, data: bytes) -> None: ...
     def close(self) -> None: ...
 
-    def wait(self, timeout_s: float) -> None:
-        """Sleep until data may be readable or ``timeout_s`` passed."""
+    def wait(self, timeout_s: float, also: Sequence[Any] = ()) -> None:
+        """Sleep until data may be readable (here or on ``also``) or ``timeout_s`` passed."""
         try:
-            select.select([self], [], [], max(timeout_s, 0.0))
+            select.select([self, *also], [], [], max(timeout_s, 0.0))
         except (OSError, ValueError):
             pass
 
@@ -75,8 +76,8 @@ class TcpServer(Transport):
     def connected(self) -> bool:
         return self._client is not None
 
-    def wait(self, timeout_s: float) -> None:
-        watch = [self._listen] + ([self._client] if self._client else [])
+    def wait(self, timeout_s: float, also: Sequence[Any] = ()) -> None:
+        watch = [self._listen, *also] + ([self._client] if self._client else [])
         try:
             select.select(watch, [], [], max(timeout_s, 0.0))
         except (OSError, ValueError):
