@@ -66,3 +66,67 @@ def continue_from(position_ned: np.ndarray, path_ned: np.ndarray) -> np.ndarray:
     if len(rest) > 1 and float((rest[0, :2] - position_ned[:2]) @ (rest[1, :2] - rest[0, :2])) < 0:
         rest = rest[1:]
     return np.vstack([position_ned, rest])
+
+
+# --- keeping inside the geofence ------------------------------------------------------------------
+# How far inside the fence every goal is kept: the streamer's overshoot (~0.3 m) and a breeze's
+# push on the position controller stay inside it.
+FENCE_MARGIN_M = 0.5
+_CIRCLE_SAMPLES = 72
+
+
+def clip_to_fence(points_ned: np.ndarray, fence, margin_m: float = FENCE_MARGIN_M) -> np.ndarray:
+    """The points with north and east clamped to the fence less ``margin_m`` (``fence`` None:
+    unchanged). The fence is a box, so a path between clamped points stays inside it too."""
+    points_ned = np.array(points_ned, dtype=float)
+    if fence is None:
+        return points_ned
+    flat = points_ned.reshape(-1, points_ned.shape[-1])
+    flat[:, 0] = np.clip(flat[:, 0], *_inset(fence.north_min_m, fence.north_max_m, margin_m))
+    flat[:, 1] = np.clip(flat[:, 1], *_inset(fence.east_min_m, fence.east_max_m, margin_m))
+    return flat.reshape(points_ned.shape)
+
+
+def _inset(low: float, high: float, margin_m: float) -> tuple[float, float]:
+    if high - low <= 2 * margin_m:   # a fence narrower than twice the margin: its middle
+        middle = 0.5 * (low + high)
+        return middle, middle
+    return low + margin_m, high - margin_m
+
+
+def standoff_point_inside(goal_ned: np.ndarray, from_ned: np.ndarray, standoff_m: float, fence,
+                          margin_m: float = FENCE_MARGIN_M) -> np.ndarray:
+    """:func:`standoff_point_ned`, moved round the stand-off circle to the nearest point inside
+    the fence (less ``margin_m``) when it falls outside. A person the circle cannot be reached
+    round inside the fence gets the inside point nearest the circle (farther than the stand-off:
+    never nearer)."""
+    point_ned = standoff_point_ned(goal_ned, from_ned, standoff_m)
+    if fence is None or np.allclose(clip_to_fence(point_ned, fence, margin_m), point_ned):
+        return point_ned
+    goal_ned = np.asarray(goal_ned, dtype=float)
+    angles = np.linspace(0.0, 2 * math.pi, _CIRCLE_SAMPLES, endpoint=False)
+    circle_ne = goal_ned[:2] + standoff_m * np.column_stack([np.cos(angles), np.sin(angles)])
+    inside = np.all(np.isclose(clip_to_fence(circle_ne, fence, margin_m), circle_ne), axis=1)
+    if inside.any():
+        candidates_ne = circle_ne[inside]
+        best_ne = candidates_ne[np.argmin(np.linalg.norm(candidates_ne - point_ned[:2], axis=1))]
+    else:
+        clipped_ne = clip_to_fence(circle_ne, fence, margin_m)
+        best_ne = clipped_ne[np.argmin(np.abs(np.linalg.norm(clipped_ne - goal_ned[:2], axis=1) - standoff_m))]
+    return np.array([best_ne[0], best_ne[1], point_ned[2]])
+
+
+def path_inside_fence(path_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float, fence,
+                      margin_m: float = FENCE_MARGIN_M) -> np.ndarray:
+    """An approach path clamped inside the fence and still ending on the stand-off circle
+    (never inside it): the clamped path is cut where it enters the circle, or gets the inside
+    stand-off point appended when it never does."""
+    if fence is None:
+        return np.asarray(path_ned, dtype=float)
+    clipped_ned = clip_to_fence(path_ned, fence, margin_m)
+    trimmed_ned = trim_to_standoff(clipped_ned, goal_ned, standoff_m)
+    end_ned = trimmed_ned[-1]
+    if np.allclose(clip_to_fence(end_ned, fence, margin_m), end_ned):
+        return trimmed_ned
+    # the appended stand-off point fell outside: go round the circle to one inside
+    return np.vstack([trimmed_ned[:-1], standoff_point_inside(goal_ned, trimmed_ned[-2], standoff_m, fence, margin_m)])

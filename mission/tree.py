@@ -54,7 +54,7 @@ def _guards(mission: Mission, ctx: MissionContext) -> Behaviour:
 def _safe_state(mission: Mission, ctx: MissionContext) -> Behaviour:
     mode = "RTL" if mission.safety.on_fault == "rtl" else "LAND"
     return Sequence(SAFE_NAME, memory=True, children=[
-        Hold(ctx, mission.safety.hold_s, only_if_armed=True),
+        Hold(ctx, mission.safety.hold_s, only_if_armed=True, fence=mission.safety.geofence),
         EndFlight(ctx, mode, name="Return to launch (safe state)" if mode == "RTL" else "Land (safe state)"),
     ])
 

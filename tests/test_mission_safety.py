@@ -10,6 +10,7 @@ import numpy as np
 from mission.dryrun import dry_run
 from mission.loader import load_mission
 from mission.outcome import exit_code
+from mission.statuslog import read_tree_log
 from perception.camera import CameraIntrinsics
 
 SPEEDUP = 20.0
@@ -62,13 +63,20 @@ def test_lost_link_mid_mission_ends_in_rtl_or_land(tmp_path):
 
 
 def test_battery_below_minimum_ends_in_rtl(tmp_path):
-    # the pack drains about 1 % per 12 s of hover: 98 % is crossed on the way to the hospital
+    # the pack drains about 1 % per 13 s of hover: 98 % is crossed on the way to the hospital
     summary, state = fly(mission_file(tmp_path, min_battery_pct=98), tmp_path / "log")
     assert summary["outcome"] == "aborted" and exit_code(summary) == 1
     assert "battery" in summary["reason"]
     assert state.mode == "RTL" and not state.armed and near_home(state)
     steps = {s["name"]: s["result"] for s in summary["steps"]}
     assert "preempted" in steps.values() and "4 return to launch" not in steps
+    # no hold on a low battery: the return is under way in the tick the guard tripped
+    ticks = read_tree_log(tmp_path / "log" / "tree.jsonl")
+    tripped = next(t for t in ticks if any(n["name"].startswith("Battery above") and n["status"] == "FAILURE"
+                                           for n in t["nodes"]))
+    returning = next(t for t in ticks if any(n["name"] == "Return to launch (safe state)" and n["status"] == "RUNNING"
+                                             for n in t["nodes"]))
+    assert returning["tick"] - tripped["tick"] <= 1
 
 
 def test_person_never_found_fails_the_step_and_lands_safe(tmp_path):

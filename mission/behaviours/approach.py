@@ -18,7 +18,7 @@ from py_trees.common import Status
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
-from mission.geometry import continue_from, horizontal_distance_m, yaw_towards_rad
+from mission.geometry import continue_from, horizontal_distance_m, path_inside_fence, yaw_towards_rad
 from mission.proximity import DepthProximity
 from mission.schema import PlannerConfig
 
@@ -81,7 +81,7 @@ class ApproachTarget(MissionBehaviour):
             return Status.RUNNING
         if self.job is None and self._needs_plan(goal_ned):
             self.job = Job(self.ctx, self.ctx.planner.plan, self.ctx.latest_frame, position_ned, goal_ned,
-                           self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.vehicle.altitude_m)
+                           self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.vehicle.altitude_m, compute=True)
             self.planned_s, self.planned_goal_ned = self.now_s(), goal_ned
         self.feedback_message = f"{distance_m:.2f} m from {self.role}, plan {self.plans} ({self.last_source})"
         return Status.RUNNING
@@ -106,8 +106,9 @@ class ApproachTarget(MissionBehaviour):
                                  "goal_ned": plan.goal_ned, "waypoints_ned": plan.waypoints_ned})
         self.ctx.record(event="plan", role=self.role, source=plan.source, waypoints=len(plan.waypoints_ned),
                         duration_s=round(plan.duration_s, 4))
-        # planned from where the vehicle was: fly on from where it is now
-        waypoints_ned = continue_from(self.position_ned(), plan.waypoints_ned[1:])
+        # planned from where the vehicle was: fly on from where it is now, inside the geofence
+        waypoints_ned = path_inside_fence(continue_from(self.position_ned(), plan.waypoints_ned[1:]), goal_ned,
+                                          self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.safety.geofence)
         settled_near = (self.settling and self.final_ned is not None
                         and horizontal_distance_m(waypoints_ned[-1], self.final_ned) < SETTLE_DISTANCE_M)
         self.final_ned = waypoints_ned[-1]

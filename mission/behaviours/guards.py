@@ -46,6 +46,14 @@ class LinkAlive(SafetyGuard):
         return None if self.read(bb.LINK_OK, True) else LINK_LOST
 
 
+LOW_BATTERY = "battery"    # how a battery trip's reason begins
+
+
+def low_battery(reason: str | None) -> bool:
+    """Whether a guard's trip ``reason`` is the battery's."""
+    return bool(reason) and reason.startswith(LOW_BATTERY)
+
+
 class BatteryAbove(SafetyGuard):
     def __init__(self, ctx: MissionContext, min_pct: float) -> None:
         super().__init__(f"Battery above {min_pct:g}%", ctx)
@@ -56,7 +64,7 @@ class BatteryAbove(SafetyGuard):
         if battery_pct is None or battery_pct < 0:  # the autopilot does not report it
             return None
         if battery_pct < self.min_pct:
-            return f"battery {battery_pct:.0f}% is below the minimum {self.min_pct:g}%"
+            return f"{LOW_BATTERY} {battery_pct:.0f}% is below the minimum {self.min_pct:g}%"
         return None
 
 

@@ -6,8 +6,10 @@ from py_trees.common import Status
 
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
+from mission.behaviours.guards import low_battery
 from mission.context import MissionContext
-from mission.geometry import yaw_towards_rad
+from mission.schema import Geofence
+from mission.geometry import clip_to_fence, yaw_towards_rad
 
 ALTITUDE_TOLERANCE_M = 0.1
 ARRIVAL_TOLERANCE_M = 0.35  # the streamer calls a path done within 0.3 m
@@ -49,20 +51,24 @@ class FlyTo(MissionBehaviour):
                  via_ne: tuple[tuple[float, float], ...] = ()) -> None:
         super().__init__(f"Fly to {site}", ctx)
         self.site_ne = np.asarray(site_ne, dtype=float)
+        self.goal_ne = self.site_ne
         self.via_ne = via_ne
 
     def initialise(self) -> None:
         down_m = -self.ctx.mission.vehicle.altitude_m
-        points = [self.position_ned()]
-        points += [np.array([n, e, down_m]) for n, e in self.via_ne]
-        points.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
+        ahead_ned = [np.array([n, e, down_m]) for n, e in self.via_ne]
+        ahead_ned.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
+        # a site or waypoint on the fence line is flown to the fence less its margin
+        ahead_ned = clip_to_fence(np.array(ahead_ned), self.ctx.mission.safety.geofence)
+        self.goal_ne = ahead_ned[-1, :2]
+        points = np.vstack([self.position_ned(), ahead_ned])
         # face along the last leg: on arrival the camera looks the way the site was approached
-        self.ctx.streamer.fly_path(np.array(points), self.ctx.mission.vehicle.speed_mps,
+        self.ctx.streamer.fly_path(points, self.ctx.mission.vehicle.speed_mps,
                                    yaw_rad=yaw_towards_rad(points[-2], points[-1]))
 
     def update(self) -> Status:
         done, remaining_m = self.ctx.streamer.progress
-        distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.site_ne))
+        distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.goal_ne))
         if done and distance_m < ARRIVAL_TOLERANCE_M:
             self.feedback_message = f"arrived ({distance_m:.2f} m)"
             return Status.SUCCESS
@@ -77,22 +83,36 @@ class FlyTo(MissionBehaviour):
 class Hold(MissionBehaviour):
     """Hold position for a time on the mission clock.
 
-    As part of the safe state (``only_if_armed``) it does nothing on the ground.
+    As part of the safe state (``only_if_armed``) it does nothing on the ground, it does not
+    hold at all after a low-battery trip (the return starts within the tick: holding only spends
+    the reserve), and it holds inside the geofence: a vehicle that tripped the fence guard on its
+    way out is brought back in (to the fence less its margin) rather than left hovering on the
+    line for the wind to push.
     """
 
-    def __init__(self, ctx: MissionContext, seconds: float, *, only_if_armed: bool = False) -> None:
-        super().__init__(f"Hold {seconds:g} s", ctx)
+    def __init__(self, ctx: MissionContext, seconds: float, *, only_if_armed: bool = False,
+                 fence: Geofence | None = None) -> None:
+        super().__init__(f"Hold {seconds:g} s", ctx, reads=(bb.SAFETY_TRIPPED,) if only_if_armed else ())
         self.seconds = seconds
         self.only_if_armed = only_if_armed
+        self.fence = fence
         self.start_s = 0.0
 
     def initialise(self) -> None:
         self.start_s = self.now_s()
         self.ctx.stop_flying()
+        if self.fence is not None and self.read(bb.ARMED, False):
+            position_ned = self.position_ned()
+            inside_ned = clip_to_fence(position_ned, self.fence)
+            if not np.allclose(inside_ned, position_ned):
+                self.ctx.link.send_position_target_ned(inside_ned)
 
     def update(self) -> Status:
         if self.only_if_armed and not self.read(bb.ARMED, False):
             self.feedback_message = "on the ground"
+            return Status.SUCCESS
+        if self.only_if_armed and low_battery(self.read(bb.SAFETY_TRIPPED)):
+            self.feedback_message = "battery low: no hold"
             return Status.SUCCESS
         left_s = self.seconds - (self.now_s() - self.start_s)
         if left_s <= 0:

@@ -1,0 +1,46 @@
+"""Goals kept inside the geofence: the approach's path, the coast's aim, the search pattern and
+the fly-to legs are clamped to the fence less a margin, and still never end inside a stand-off."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mission.geometry import (FENCE_MARGIN_M, clip_to_fence, horizontal_distance_m, path_inside_fence,
+                              standoff_point_inside)
+from mission.schema import Geofence
+
+FENCE = Geofence(north_min_m=0.0, north_max_m=20.0, east_min_m=-10.0, east_max_m=10.0, ceiling_m=3.0)
+
+
+def inside(point_ned, margin_m=FENCE_MARGIN_M) -> bool:
+    return FENCE.contains(point_ned, margin_m=-margin_m + 1e-9)
+
+
+def test_clip_keeps_points_the_margin_inside():
+    points = np.array([[25.0, 12.0, -1.5], [5.0, 0.0, -1.5], [-3.0, -11.0, -1.5]])
+    clipped = clip_to_fence(points, FENCE)
+    assert clipped.tolist() == [[19.5, 9.5, -1.5], [5.0, 0.0, -1.5], [0.5, -9.5, -1.5]]
+    assert clip_to_fence(points, None).tolist() == points.tolist()
+
+
+def test_standoff_point_goes_round_the_circle_when_it_would_be_outside():
+    victim_ned = np.array([18.6, 10.0, 0.0])          # on the east edge
+    from_ned = np.array([18.6, 12.0, -1.5])           # approaching from beyond it (drifted out)
+    point = standoff_point_inside(victim_ned, from_ned, 1.15, FENCE)
+    assert inside(point)
+    assert horizontal_distance_m(point, victim_ned) == pytest.approx(1.15, abs=1e-6)
+
+
+def test_fenced_path_ends_on_the_standoff_circle_inside_the_fence():
+    victim_ned = np.array([18.6, 10.0, 0.0])
+    path = np.array([[15.0, 6.0, -1.5], [17.0, 9.0, -1.5], [18.6, 10.8, -1.5]])  # the planner's: over the line
+    fenced = path_inside_fence(path, victim_ned, 1.15, FENCE)
+    assert all(inside(p) for p in fenced)
+    assert horizontal_distance_m(fenced[-1], victim_ned) == pytest.approx(1.15, abs=1e-3)
+    assert min(horizontal_distance_m(p, victim_ned) for p in fenced) >= 1.15 - 1e-3
+
+
+def test_person_beyond_reach_inside_the_fence_is_approached_no_nearer_than_the_standoff():
+    outside_ned = np.array([10.0, 13.0, 0.0])         # 3 m past the east edge
+    point = standoff_point_inside(outside_ned, np.array([10.0, 0.0, -1.5]), 1.0, FENCE)
+    assert inside(point) and horizontal_distance_m(point, outside_ned) > 1.0
