@@ -6,7 +6,8 @@ weights (λ_path = 1, λ_endpoint = 0.25: the endpoints are inpainted at samplin
 per-pixel weight ``1 + TRAJECTORY_FOREGROUND_WEIGHT · target`` inside the trajectory MSE (the
 line covers ~3 % of the image; without it the model learns "empty" first), mirror augmentation
 (a left-right flipped scene is as valid as the original), optional repetition of the detour
-samples, AdamW with warm-up and cosine decay,
+samples and an optional extra weight on the straight line's pixels off a detour's trajectory
+(``straight_line_weight``, see ``mask_loss``), AdamW with warm-up and cosine decay,
 and EMA of the weights (decay 0.999) — the EMA weights are the ones exported.
 
 Runs on CPU or GPU; under ``torchrun`` (``WORLD_SIZE`` > 1) it wraps the model in
@@ -30,7 +31,7 @@ from tqdm import tqdm
 from common.errors import InputError
 from planner.dataset import load_split
 from planner.evaluate import iou
-from planner.masks import to_diffusion
+from planner.masks import to_diffusion, trajectory_mask
 from planner.model import ConditionalUNet, UNetConfig, step_features_tensor
 from planner.sampling import ddim_sample
 from planner.schedule import NoiseSchedule
@@ -61,16 +62,31 @@ class TrainConfig:
     val_limit: int | None = None
     time_budget_s: float | None = None  # stop (and finish the LR decay) after this much training time
     detour_repeats: int = 1
+    straight_line_weight: float = 0.0
     model: UNetConfig = field(default_factory=UNetConfig)
 
 
-def mask_loss(x0_pred: torch.Tensor, x0: torch.Tensor, lambda_path: float, lambda_endpoint: float) -> torch.Tensor:
-    """λ_path · weighted MSE(trajectory) + λ_endpoint · ½ (MSE(start) + MSE(goal)), in diffusion space."""
+def mask_loss(x0_pred: torch.Tensor, x0: torch.Tensor, lambda_path: float, lambda_endpoint: float,
+              straight: torch.Tensor | None = None, straight_line_weight: float = 0.0) -> torch.Tensor:
+    """λ_path · weighted MSE(trajectory) + λ_endpoint · ½ (MSE(start) + MSE(goal)), in diffusion space.
+
+    ``straight`` (B×H×W in [0, 1], optional): the straight line start → goal of each sample. Its
+    pixels off the true trajectory weigh ``straight_line_weight`` more: drawing the straight line
+    is the easy answer, and on a detour these are exactly the pixels where it is wrong (ours).
+    """
     foreground = (x0[:, 2] + 1.0) / 2.0
     weight = 1.0 + TRAJECTORY_FOREGROUND_WEIGHT * foreground
+    if straight is not None and straight_line_weight > 0:
+        weight = weight + straight_line_weight * straight * (1.0 - foreground)
     path = (weight * (x0_pred[:, 2] - x0[:, 2]) ** 2).mean() / weight.mean()
     endpoints = 0.5 * (((x0_pred[:, 0] - x0[:, 0]) ** 2).mean() + ((x0_pred[:, 1] - x0[:, 1]) ** 2).mean())
     return lambda_path * path + lambda_endpoint * endpoints
+
+
+def straight_line_masks(samples: dict[str, np.ndarray]) -> torch.Tensor:
+    """The straight segment start → goal of each sample, drawn as the trajectory is (N×64×64)."""
+    return torch.from_numpy(np.stack([trajectory_mask(np.stack([s, g]))
+                                      for s, g in zip(samples["start_px"], samples["goal_px"])]))
 
 
 def q_sample(schedule: NoiseSchedule, x0: torch.Tensor, t: torch.Tensor, noise: torch.Tensor) -> torch.Tensor:
@@ -89,13 +105,15 @@ def tensors_from_samples(samples: dict[str, np.ndarray]) -> tuple[torch.Tensor, 
     return torch.from_numpy(to_diffusion(samples["mask"])), torch.cat([rgb, mask[:, :2]], dim=1)
 
 
-def mirror(x0: torch.Tensor, condition: torch.Tensor, flip: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Left-right flip the samples where ``flip`` (B,) is True."""
+def mirror(tensors: tuple[torch.Tensor, ...], flip: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Left-right flip (the last axis) of the samples where ``flip`` (B,) is True, in each tensor."""
     index = flip.nonzero().flatten()
-    x0, condition = x0.clone(), condition.clone()
-    x0[index] = x0[index].flip(-1)
-    condition[index] = condition[index].flip(-1)
-    return x0, condition
+    flipped = []
+    for tensor in tensors:
+        tensor = tensor.clone()
+        tensor[index] = tensor[index].flip(-1)
+        flipped.append(tensor)
+    return tuple(flipped)
 
 
 class Ema:
@@ -177,6 +195,9 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
     run_dir.mkdir(parents=True, exist_ok=True)
     train_samples = load_split(Path(config.data_dir), "train", config.train_limit)
     train_x0, train_cond = tensors_from_samples(train_samples)
+    # The straight-line masks only when they are weighted (131 MB for 8,000 samples).
+    train_straight = (straight_line_masks(train_samples) if config.straight_line_weight > 0
+                      else torch.zeros(len(train_x0), 1, 1))
     # Each epoch sees every sample once and each detour (a ground truth that is not one straight
     # segment) ``detour_repeats`` times: most views have a free straight line, and a model that
     # only ever draws one scores well on the loss while failing where planning matters.
@@ -222,12 +243,14 @@ def train(config: TrainConfig, resume: bool = False, export_to: Path | None = No
         bar = tqdm(range(steps_per_epoch), desc=f"epoch {epoch + 1}/{config.epochs}", disable=rank != 0)
         for batch_index in bar:
             index = order[batch_index * config.batch_size:(batch_index + 1) * config.batch_size]
-            x0, condition = mirror(train_x0[index], train_cond[index], torch.rand(len(index)) < 0.5)
-            x0, condition = x0.to(device), condition.to(device)
+            x0, condition, straight = mirror((train_x0[index], train_cond[index], train_straight[index]),
+                                             torch.rand(len(index)) < 0.5)
+            x0, condition, straight = x0.to(device), condition.to(device), straight.to(device)
             t = torch.randint(0, schedule.num_steps, (len(index),), device=device)
             x_t = q_sample(schedule, x0, t, torch.randn_like(x0))
             features = step_features_tensor(t, config.model.step_features, schedule.num_steps)
-            loss = mask_loss(trained(x_t, condition, features), x0, config.lambda_path, config.lambda_endpoint)
+            loss = mask_loss(trained(x_t, condition, features), x0, config.lambda_path, config.lambda_endpoint,
+                             straight, config.straight_line_weight)
             elapsed_s = trained_s + time.perf_counter() - began
             progress = step / max(1, total_steps)
             if config.time_budget_s is not None:

@@ -151,3 +151,28 @@ def _segment_distance(p, a, b):
     ab = b - a
     s = np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0, 1)
     return np.linalg.norm(p - (a + s * ab))
+
+
+def test_straight_line_weight_penalises_the_straight_answer_on_detours_only():
+    from planner.train import mask_loss
+
+    start, corner, goal = np.array([32.0, 63.5]), np.array([50.0, 30.0]), np.array([32.0, 10.0])
+    straight = trajectory_mask(np.stack([start, goal]))
+    detour_x0 = torch.from_numpy(to_diffusion(mask_x0(start, goal, np.stack([start, corner, goal]))))[None]
+    straight_x0 = torch.from_numpy(to_diffusion(mask_x0(start, goal, np.stack([start, goal]))))[None]
+    guess = straight_x0  # the model drew the straight line
+    line = torch.from_numpy(straight)[None]
+    plain = float(mask_loss(guess, detour_x0, 1.0, 0.25))
+    weighted = float(mask_loss(guess, detour_x0, 1.0, 0.25, line, 3.0))
+    assert weighted > 1.25 * plain
+    # On a straight view the straight line is the truth: the weight changes nothing there.
+    assert float(mask_loss(guess, straight_x0, 1.0, 0.25, line, 3.0)) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_timestep_features_are_sinusoids_of_the_scaled_step():
+    from planner.schedule import timestep_features
+
+    features = timestep_features(np.array([0, 50]), 8, 100)
+    assert features.shape == (2, 8) and features.dtype == np.float32
+    assert np.allclose(features[0], [0, 0, 0, 0, 1, 1, 1, 1])
+    assert features[1, 0] == pytest.approx(math.sin(500.0), abs=1e-3)

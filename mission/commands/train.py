@@ -26,6 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="stop after this many minutes of training; the learning rate decays to match")
     parser.add_argument("--detour-repeats", type=int, default=1,
                         help="show each sample whose ground truth bends this many times per epoch")
+    parser.add_argument("--straight-line-weight", type=float, default=0.0,
+                        help="extra loss weight on the straight line's pixels off the true trajectory (detours)")
     parser.add_argument("--resume", action="store_true", help="continue from RUN_DIR/last.pt")
     parser.add_argument("--export", type=Path, help="also write the EMA weights here each epoch (e.g. planner/weights/unet_ema.pt)")
 
@@ -41,10 +43,12 @@ def run(args: argparse.Namespace) -> int:
     for name in ("epochs", "batch_size", "threads", "base_channels", "detour_repeats"):
         if getattr(args, name) < 1:
             raise InputError("must be at least 1", field="--" + name.replace("_", "-"))
+    if args.straight_line_weight < 0:
+        raise InputError("must not be negative", field="--straight-line-weight")
     config = TrainConfig(data_dir=str(args.data), run_dir=str(args.run_dir), epochs=args.epochs,
                          batch_size=args.batch_size, learning_rate=args.lr, seed=args.seed, threads=args.threads,
                          train_limit=args.train_limit, val_limit=args.val_limit,
-                         detour_repeats=args.detour_repeats,
+                         detour_repeats=args.detour_repeats, straight_line_weight=args.straight_line_weight,
                          time_budget_s=None if args.time_budget_min is None else 60.0 * args.time_budget_min,
                          model=UNetConfig(base_channels=args.base_channels))
     command = "humandiffusion " + " ".join(shlex.quote(a) for a in sys.argv[1:])
