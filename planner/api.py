@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from common.errors import InputError
 from planner.denoisers import OnnxDenoiser
 from planner.depth_astar import CameraView, astar_on_grids_px, depth_floor_grids
 from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
@@ -67,8 +68,13 @@ class Planner:
             denoiser: Denoiser = OnnxDenoiser(weights_pt.with_suffix(".onnx"),
                                               int(description["config"]["step_features"]), num_steps)
         else:
-            from planner.torch_backend import TorchDenoiser, load_unet  # torch only on request
-
+            try:
+                from planner.torch_backend import TorchDenoiser, load_unet  # torch only on request
+            except ModuleNotFoundError as error:
+                if error.name != "torch":
+                    raise
+                raise InputError("the torch back end needs torch: pip install -e '.[train]'",
+                                 field="backend") from None
             model, num_steps = load_unet(weights_pt)
             denoiser = TorchDenoiser(model, num_steps)
         return cls(denoiser, num_steps, **kwargs)

@@ -14,13 +14,14 @@ import pytest
 
 DATA = Path(__file__).resolve().parent / "data"
 
-# A meta-path finder that refuses torch, installed before anything else is imported.
+# A meta-path finder that refuses torch as an uninstalled package would, installed before anything
+# else is imported.
 BLOCK_TORCH = textwrap.dedent("""
     import sys
     class _NoTorch:
         def find_spec(self, name, path=None, target=None):
             if name == "torch" or name.startswith("torch."):
-                raise ImportError("torch is blocked in this process")
+                raise ModuleNotFoundError("torch is blocked in this process", name="torch")
             return None
     sys.meta_path.insert(0, _NoTorch())
 """)
@@ -62,6 +63,18 @@ def test_runtime_imports_and_plans_with_torch_blocked(tmp_path):
 def test_blocked_torch_is_really_blocked():
     done = _run_without_torch("import torch")
     assert done.returncode != 0 and "torch is blocked" in done.stderr
+
+
+def test_torch_backend_without_torch_is_one_line_exit_2():
+    view = json.loads((DATA / "planner_view.json").read_text())
+    done = _run_without_torch(f"""
+        import sys
+        from mission.cli import main
+        sys.exit(main(["plan", "--image", {str(DATA / "planner_view.png")!r}, "--backend", "torch",
+                       "--start", "32,63", "--goal", "{view['goal_px'][0]},{view['goal_px'][1]}"]))
+    """)
+    assert done.returncode == 2, done.stderr
+    assert "pip install -e '.[train]'" in done.stderr and len(done.stderr.strip().splitlines()) == 1
 
 
 def _view():
