@@ -159,9 +159,10 @@ class VehicleLink:
 
     @property
     def link_lost(self) -> bool:
-        """No vehicle HEARTBEAT for longer than ``link_timeout_s`` (after the first one)."""
+        """Nothing from the vehicle for longer than ``link_timeout_s`` (after its first HEARTBEAT):
+        its telemetry streams at 10 Hz, so a lost packet or two is not a lost link."""
         telemetry = self._cache.snapshot()
-        return telemetry.heartbeat_count > 0 and telemetry.heartbeat_age_s > self.link_timeout_s
+        return telemetry.heartbeat_count > 0 and telemetry.message_age_s > self.link_timeout_s
 
     @property
     def statustexts(self) -> list[tuple[float, int, str]]:
@@ -301,8 +302,8 @@ class VehicleLink:
         if self._conn is None or self._stop.is_set() or self._cache.vehicle_ids is None:
             raise LinkError(f"{self.url}: not connected")
         if self.link_lost:
-            raise LinkLost(f"{self.url}: no vehicle HEARTBEAT for "
-                           f"{self._cache.snapshot().heartbeat_age_s:.1f} s")
+            raise LinkLost(f"{self.url}: nothing from the vehicle for "
+                           f"{self._cache.snapshot().message_age_s:.1f} s")
 
     def _confirm_by_heartbeat(self, what: str, heartbeats_before: int,
                               condition: Callable[[Telemetry], bool]) -> None:
@@ -425,7 +426,7 @@ class VehicleLink:
         lost = self.link_lost
         if lost and not self._link_lost_reported:
             self._link_lost_reported = True
-            log.warning("%s: link lost (no vehicle HEARTBEAT for %.1f s)", self.url, self.link_timeout_s)
+            log.warning("%s: link lost (nothing from the vehicle for %.1f s)", self.url, self.link_timeout_s)
             if self.on_link_lost is not None:
                 try:
                     self.on_link_lost()

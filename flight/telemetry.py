@@ -80,7 +80,8 @@ class Telemetry:
     custom_mode: int
     armed: bool
     home_ned: np.ndarray | None       # HOME_POSITION x, y, z (local NED, m)
-    heartbeat_age_s: float            # wall seconds since the last vehicle HEARTBEAT (inf: none yet)
+    heartbeat_age_s: float            # seconds since the last vehicle HEARTBEAT (inf: none yet)
+    message_age_s: float              # seconds since anything came from the vehicle (inf: nothing yet)
     heartbeat_count: int
     vehicle_time_s: float             # time_boot_ms / 1000 of the latest message that had it
     vehicle_clock_rate: float         # vehicle seconds per wall second (SITL speed-up), >= 1
@@ -107,6 +108,7 @@ class TelemetryCache:
         self._base_mode = 0
         self._home_ned: np.ndarray | None = None
         self._heartbeat_monotonic_s: float | None = None
+        self._message_s: float | None = None            # the last message from the vehicle
         self._heartbeat_count = 0
         self._vehicle_time_s = math.nan
         self._clock_rate = ClockRate()
@@ -138,6 +140,7 @@ class TelemetryCache:
             if time_boot_ms:
                 self._vehicle_time_s = time_boot_ms / 1000.0
                 self._clock_rate.add(wall_s, self._vehicle_time_s)
+            self._message_s = self._stamp(now)
             handler = self._HANDLERS.get(msg.get_type())
             if handler is not None:
                 handler(self, msg, now)
@@ -147,10 +150,14 @@ class TelemetryCache:
     def _on_heartbeat(self, msg, now: float) -> None:
         self._custom_mode = msg.custom_mode
         self._base_mode = msg.base_mode
-        if self._vehicle_clock and math.isfinite(self._vehicle_time_s):
-            now = self._vehicle_time_s
-        self._heartbeat_monotonic_s = now
+        self._heartbeat_monotonic_s = self._stamp(now)
         self._heartbeat_count += 1
+
+    def _stamp(self, now: float) -> float:
+        """When a message came, on the cache's clock."""
+        if self._vehicle_clock and math.isfinite(self._vehicle_time_s):
+            return self._vehicle_time_s
+        return now
 
     def _on_local_position(self, msg, now: float) -> None:
         if not _finite(msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz):
@@ -226,6 +233,7 @@ class TelemetryCache:
             armed=is_armed(self._base_mode),
             home_ned=self._home_ned,
             heartbeat_age_s=math.inf if last_hb is None else now - last_hb,
+            message_age_s=math.inf if self._message_s is None else now - self._message_s,
             heartbeat_count=self._heartbeat_count,
             vehicle_time_s=self._vehicle_time_s,
             vehicle_clock_rate=self._clock_rate.rate(time.monotonic()),

@@ -13,6 +13,7 @@ figure) and ``campaign.json`` in the output directory, each run's logs under ``r
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import logging
 import multiprocessing
@@ -57,6 +58,7 @@ class CampaignConfig:
     keep_logs: str = "failed"
     max_duration_s: float = 1800.0
     max_wall_s: float | None = None      # stop starting runs after this many wall seconds
+    detector: str | None = None          # the mission's perception.detector replaced by this one
 
 
 @dataclass
@@ -113,6 +115,9 @@ def run_one(config: CampaignConfig, seed: int) -> RunResult:
     if log_dir.exists():
         shutil.rmtree(log_dir)
     mission = load_mission(config.mission_path)
+    if config.detector is not None:
+        mission = dataclasses.replace(mission, perception=dataclasses.replace(mission.perception,
+                                                                              detector=config.detector))
     plan = load_fault_profile(config.faults, seed, mission.faults, str(mission.path))
     began = time.monotonic()
     try:
@@ -210,6 +215,7 @@ def markdown_table(config: CampaignConfig, totals: dict) -> str:
     rows = [
         ("mission", f"`{config.mission_path}`"),
         ("fault profile", f"`{config.faults}`"),
+        ("detector", f"`{config.detector}` (the mission's replaced)" if config.detector else "the mission's"),
         ("runs (seeds)", f"{totals['runs']} of {config.runs} asked ({'..'.join(map(str, totals['seeds']))})"),
         ("success rate", f"{100 * totals['success_rate']:.1f}% ({totals['successes']}/{totals['runs']})"),
     ]

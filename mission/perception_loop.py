@@ -25,10 +25,11 @@ from perception.tracker import GoalTracker, TrackerConfig
 
 log = logging.getLogger(__name__)
 
-# The camera's rate on the vehicle clock. A D455 streams 30 fps; the pipeline here (render or
-# read, detect, locate, track) takes a frame every fifth of a second, which keeps a person
-# confirmed (CONFIRM_FRAMES) within 0.6 s and costs a campaign's 2-core host what it can afford.
-FRAME_RATE_HZ = 5.0
+# The camera's rate on the vehicle clock. A D455 streams 30 fps; the pipeline here (grab, detect
+# with YOLO11n, about 50 ms on one CPU core, locate, track) takes a frame every half second,
+# which confirms a person (CONFIRM_FRAMES) within 1.5 s and leaves the companion's CPU free for
+# the planner.
+FRAME_RATE_HZ = 2.0
 TRACKING_TIMEOUT_S = 1.5
 # A new track is only "tracking" after this many frames agree: one stray box is not a person.
 CONFIRM_FRAMES = 3

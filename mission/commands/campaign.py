@@ -35,6 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="simulated seconds a run may take before it is stopped (default 1800)")
     parser.add_argument("--max-wall", type=float, metavar="S",
                         help="wall seconds after which no new run starts (the table counts the runs flown)")
+    parser.add_argument("--detector", choices=("oracle", "yolo"),
+                        help="fly with this detector instead of the mission's (oracle: the simulator's ground "
+                             "truth with the fault profile's misses and false positives, for hosts too slow "
+                             "for the network at the camera's rate)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -66,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"campaign-{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
     config = CampaignConfig(mission_path=Path(args.mission), runs=args.runs, faults=args.faults, jobs=args.jobs,
                             out_dir=out, speedup=args.speedup, first_seed=args.first_seed,
-                            keep_logs=args.keep_logs, max_duration_s=args.max_duration, max_wall_s=args.max_wall)
+                            keep_logs=args.keep_logs, max_duration_s=args.max_duration, max_wall_s=args.max_wall,
+                            detector=args.detector)
     began = time.monotonic()
     results = run_campaign(config, progress=not args.quiet)
     totals = write_results(config, results, time.monotonic() - began)
