@@ -69,6 +69,7 @@ class PathStreamer:
         self._path: Polyline | None = None
         self._speed_mps = 0.0
         self._yaw_rad: float | None = None
+        self._face_along = False
         self._carrot_s = 0.0
         self._carrot_speed_mps = 0.0
         self._vehicle_s = 0.0
@@ -79,8 +80,10 @@ class PathStreamer:
 
     # --- commands -------------------------------------------------------------------------------
 
-    def fly_path(self, waypoints_ned: np.ndarray, speed_mps: float, yaw_rad: float | None = None) -> None:
-        """Replace the current path and fly it at ``speed_mps`` (yaw held at ``yaw_rad`` if given).
+    def fly_path(self, waypoints_ned: np.ndarray, speed_mps: float, yaw_rad: float | None = None, *,
+                 face_along: bool = False) -> None:
+        """Replace the current path and fly it at ``speed_mps`` (yaw held at ``yaw_rad`` if given, or
+        ``face_along`` the path: each leg flown facing the way it goes, a forward camera looking ahead).
 
         A path that does not start at the vehicle gets a first leg from where the vehicle is, so
         the vehicle never jumps to the path's start faster than ``speed_mps``.
@@ -99,6 +102,7 @@ class PathStreamer:
             self._path = path
             self._speed_mps = float(speed_mps)
             self._yaw_rad = yaw_rad
+            self._face_along = face_along
             self._carrot_s = 0.0
             self._carrot_speed_mps = float(np.clip(along_mps, 0.0, speed_mps))
             self._vehicle_s = 0.0
@@ -185,6 +189,10 @@ class PathStreamer:
             velocity_ned = self._advance(path, telemetry)
             carrot_ned = path.point_at(self._carrot_s)
             yaw_rad = self._yaw_rad
+            if self._face_along:
+                direction_ned = path.direction_at(self._carrot_s)
+                if np.linalg.norm(direction_ned[:2]) > 1e-6:
+                    yaw_rad = float(np.arctan2(direction_ned[1], direction_ned[0]))
         self.link.send_position_target_ned(
             carrot_ned, yaw_rad=yaw_rad, velocity_ned=velocity_ned if self.velocity_feedforward else None)
         return clock_rate

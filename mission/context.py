@@ -53,6 +53,10 @@ class MissionClock:
             return vehicle_s + self._offset_s
 
 
+# How long a sighting of someone (anyone, not only the person sought) is kept in mind.
+PEOPLE_MEMORY_S = 3.0
+
+
 class SimulatedClock:
     """The mission's time in a lockstep dry run: the simulator's own clock, read in-process.
 
@@ -87,6 +91,8 @@ class MissionContext:
     planner: Any = None            # planner.api.Planner
     clock: MissionClock | SimulatedClock | None = None
     latest_frame: Frame | None = None
+    # (time, [north, east]) of everyone the camera saw lately, whoever the mission looks for
+    people_seen: list[tuple[float, list[float]]] = field(default_factory=list)
     workers: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(
         max_workers=2, thread_name_prefix="mission-work"))
     events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
@@ -95,6 +101,15 @@ class MissionContext:
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0
+
+    def saw_people(self, time_s: float, people_ne: list[list[float]]) -> None:
+        """Remember where the people in a frame stood, for ``PEOPLE_MEMORY_S``."""
+        self.people_seen = [(t, ne) for t, ne in self.people_seen if time_s - t <= PEOPLE_MEMORY_S]
+        self.people_seen += [(time_s, ne) for ne in people_ne]
+
+    def people_near_ne(self, now_s: float) -> list[np.ndarray]:
+        """Where people were seen within the last ``PEOPLE_MEMORY_S`` (newest first)."""
+        return [np.asarray(ne, dtype=float) for t, ne in reversed(self.people_seen) if now_s - t <= PEOPLE_MEMORY_S]
 
     def stop_flying(self) -> None:
         """Stop streaming the path and hold; never raises (it runs while things go wrong)."""

@@ -201,6 +201,7 @@ class Executive:
         if result is None:
             return
         self.ctx.latest_frame = result.frame
+        self.ctx.saw_people(result.frame.time_s, result.people_ne)
         writer.set(bb.DETECTIONS, result.detections)
         for role, target in result.targets.items():
             key = bb.target_key(role)

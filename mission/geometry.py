@@ -130,3 +130,36 @@ def path_inside_fence(path_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: fl
         return trimmed_ned
     # the appended stand-off point fell outside: go round the circle to one inside
     return np.vstack([trimmed_ned[:-1], standoff_point_inside(goal_ned, trimmed_ned[-2], standoff_m, fence, margin_m)])
+
+
+# --- keeping clear of people on a leg -------------------------------------------------------------
+
+def detour_around(path_ned: np.ndarray, person_ne: np.ndarray, radius_m: float) -> np.ndarray | None:
+    """``path_ned`` (the vehicle's position first) bent round a person it passes within
+    ``radius_m`` of: two waypoints abreast of the person, ``radius_m`` out on the side the path
+    already passes, replace that stretch. A path that *ends* within ``radius_m`` is cut where it
+    reaches that circle instead. ``None`` when the path keeps clear.
+    """
+    path_ned = np.asarray(path_ned, dtype=float)
+    person_ne = np.asarray(person_ne, dtype=float)[:2]
+    if np.linalg.norm(path_ned[-1, :2] - person_ne) < radius_m:
+        return trim_to_standoff(path_ned, np.array([*person_ne, 0.0]), radius_m)
+    for i, (a, b) in enumerate(zip(path_ned[:-1], path_ned[1:])):
+        along_ne = b[:2] - a[:2]
+        length_m = float(np.linalg.norm(along_ne))
+        if length_m < 1e-6:
+            continue
+        unit_ne = along_ne / length_m
+        if i == 0 and np.linalg.norm(a[:2] - person_ne) < radius_m and (a[:2] - person_ne) @ unit_ne >= 0:
+            continue   # already this near and leaving: going round would mean turning back
+        s_m = float(np.clip((person_ne - a[:2]) @ unit_ne, 0.0, length_m))
+        nearest_ne = a[:2] + s_m * unit_ne
+        if np.linalg.norm(person_ne - nearest_ne) >= radius_m:
+            continue
+        normal_ne = np.array([-unit_ne[1], unit_ne[0]])
+        if (nearest_ne - person_ne) @ normal_ne < 0:   # round the side the path already passes
+            normal_ne = -normal_ne
+        abreast_ne = person_ne + normal_ne * radius_m
+        around_ned = np.array([[*(abreast_ne - unit_ne * radius_m), b[2]], [*(abreast_ne + unit_ne * radius_m), b[2]]])
+        return np.vstack([path_ned[:i + 1], around_ned, path_ned[i + 1:]])
+    return None

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import logging
 from concurrent.futures import Future, ThreadPoolExecutor, wait
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import numpy as np
 
 from mission.context import Frame
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
-from perception.target import GoalConfig, select_target
+from perception.target import GoalConfig, estimate_goal, select_target
 from perception.tracker import GoalTracker, TrackerConfig
 
 log = logging.getLogger(__name__)
@@ -67,6 +67,7 @@ class PerceptionResult:
     frame: Frame
     targets: dict[str, dict]      # role -> {"state", "goal_ned", "last_seen_s"}
     detections: int
+    people_ne: list[list[float]] = field(default_factory=list)   # where everyone detected stands
 
 
 class PerceptionLoop:
@@ -137,8 +138,10 @@ class PerceptionLoop:
         if look_for is not None:
             self._track(look_for, detections, frame)
         self.frames += 1
+        people_ne = [estimate.goal_ne.tolist() for estimate in
+                     (estimate_goal(d, frame.depth_m, self.intrinsics, pose) for d in detections) if estimate is not None]
         return PerceptionResult(frame, {role: self._target_state(role, t_s) for role in self.trackers},
-                                len(detections))
+                                len(detections), people_ne)
 
     def _track(self, look_for: dict, detections: list, frame: Frame) -> None:
         role = look_for["role"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mission.geometry import (FENCE_MARGIN_M, clip_to_fence, horizontal_distance_m, path_inside_fence,
+from mission.geometry import (FENCE_MARGIN_M, clip_to_fence, detour_around, horizontal_distance_m, path_inside_fence,
                               standoff_point_inside)
 from mission.schema import Geofence
 
@@ -44,3 +44,22 @@ def test_person_beyond_reach_inside_the_fence_is_approached_no_nearer_than_the_s
     outside_ned = np.array([10.0, 13.0, 0.0])         # 3 m past the east edge
     point = standoff_point_inside(outside_ned, np.array([10.0, 0.0, -1.5]), 1.0, FENCE)
     assert inside(point) and horizontal_distance_m(point, outside_ned) > 1.0
+
+
+def test_a_leg_is_bent_round_someone_standing_on_it():
+    path = np.array([[11.0, -5.0, -1.5], [0.0, 0.0, -1.5]])
+    doctor_ne = np.array([6.5, -3.2])                    # on the line, 0.1 m off it
+    bent = detour_around(path, doctor_ne, 1.5)
+    assert bent is not None and len(bent) == 4
+    dense = np.vstack([np.linspace(a, b, 50) for a, b in zip(bent[:-1], bent[1:])])
+    assert min(horizontal_distance_m(p, [*doctor_ne, 0]) for p in dense) >= 1.5 - 1e-6
+    assert bent[0].tolist() == path[0].tolist() and bent[-1].tolist() == path[-1].tolist()
+    assert detour_around(path, np.array([6.5, 1.0]), 1.5) is None      # 3.4 m off the leg: clear
+
+
+def test_a_leg_ending_beside_someone_stops_at_the_circle_and_one_leaving_is_not_turned_back():
+    path = np.array([[0.0, 0.0, -1.5], [6.0, -6.0, -1.5]])
+    short = detour_around(path, np.array([6.5, -6.5]), 1.5)
+    assert horizontal_distance_m(short[-1], [6.5, -6.5, 0]) == pytest.approx(1.5, abs=1e-6)
+    leaving = np.array([[7.4, -6.3, -1.5], [7.0, -3.5, -1.5]])   # just handed over, flying away
+    assert detour_around(leaving, np.array([8.5, -6.5]), 1.5) is None

@@ -9,10 +9,13 @@ from mission.behaviours.base import Job, MissionBehaviour
 from mission.behaviours.guards import low_battery
 from mission.context import MissionContext
 from mission.schema import Geofence
-from mission.geometry import clip_to_fence, yaw_towards_rad
+from mission.geometry import clip_to_fence, continue_from, detour_around
 
 ALTITUDE_TOLERANCE_M = 0.1
 ARRIVAL_TOLERANCE_M = 0.35  # the streamer calls a path done within 0.3 m
+# A leg passes people at the stand-off plus this (the streamer's overshoot, the estimate's noise).
+PEOPLE_CLEARANCE_M = 0.5
+SAME_PERSON_M = 0.7         # sightings this close together are one person (already gone round)
 
 
 class Takeoff(MissionBehaviour):
@@ -45,7 +48,14 @@ class Takeoff(MissionBehaviour):
 
 
 class FlyTo(MissionBehaviour):
-    """Fly through ``via_ne`` to a site at the mission altitude, streaming setpoints."""
+    """Fly through ``via_ne`` to a site at the mission altitude, streaming setpoints, facing
+    along each leg.
+
+    The legs are flown on the vehicle's position estimate, which drifts (metres, over a long
+    flight), and people stand where they like: anyone the camera sees near the path ahead
+    bends it round them at the stand-off plus ``PEOPLE_CLEARANCE_M`` (a site too near someone
+    is flown to that circle, not into it).
+    """
 
     def __init__(self, ctx: MissionContext, site: str, site_ne: tuple[float, float],
                  via_ne: tuple[tuple[float, float], ...] = ()) -> None:
@@ -60,13 +70,30 @@ class FlyTo(MissionBehaviour):
         ahead_ned.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
         # a site or waypoint on the fence line is flown to the fence less its margin
         ahead_ned = clip_to_fence(np.array(ahead_ned), self.ctx.mission.safety.geofence)
-        self.goal_ne = ahead_ned[-1, :2]
-        points = np.vstack([self.position_ned(), ahead_ned])
-        # face along the last leg: on arrival the camera looks the way the site was approached
-        self.ctx.streamer.fly_path(points, self.ctx.mission.vehicle.speed_mps,
-                                   yaw_rad=yaw_towards_rad(points[-2], points[-1]))
+        self.avoided_ne: list[np.ndarray] = []
+        self._fly(np.vstack([self.position_ned(), ahead_ned]))
+
+    def _fly(self, points_ned: np.ndarray) -> None:
+        self.points_ned = points_ned
+        self.goal_ne = points_ned[-1, :2]
+        # facing along each leg: the camera looks ahead, and on arrival the way the site was approached
+        self.ctx.streamer.fly_path(points_ned, self.ctx.mission.vehicle.speed_mps, face_along=True)
+
+    def _keep_clear_of_people(self) -> None:
+        radius_m = self.ctx.mission.safety.standoff_m + PEOPLE_CLEARANCE_M
+        for person_ne in self.ctx.people_near_ne(self.now_s()):
+            if any(np.linalg.norm(person_ne - ne) < SAME_PERSON_M for ne in self.avoided_ne):
+                continue
+            ahead_ned = continue_from(self.position_ned(), self.points_ned)
+            bent_ned = detour_around(ahead_ned, person_ne, radius_m)
+            if bent_ned is None:
+                continue
+            self.avoided_ne.append(person_ne)
+            self.ctx.record(event="detour", step=self.name, person_ne=[round(float(v), 2) for v in person_ne])
+            self._fly(clip_to_fence(bent_ned, self.ctx.mission.safety.geofence))
 
     def update(self) -> Status:
+        self._keep_clear_of_people()
         done, remaining_m = self.ctx.streamer.progress
         distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.goal_ne))
         if done and distance_m < ARRIVAL_TOLERANCE_M:
