@@ -4,11 +4,12 @@ The blocked cells are what stands above the floor in the depth image (see
 ``project.standing_points_ned``), on a local grid spanning the start and goal floor points with
 a margin. Two grids, strictest first (``depth_floor_grids``):
 
-1. *person-aware*: the depth cannot tell a person from a box, so every standing thing whose
+1. *person-aware* (``person_aware_grid``): the depth cannot tell a person from a box, so every standing thing whose
    footprint is person-sized (standing or lying) keeps the stand-off that people get in the
    ground truth, the rest the vehicle's clearance. The goal person's own points are dropped: the
    path must reach them (the approach is trimmed to the stand-off later, by the caller).
-2. *clearance only*: everything seen grows by the clearance, the start and goal discs cleared;
+2. *clearance only* (``clearance_grid``): everything seen grows by the clearance, the start and
+   goal discs cleared;
    used when the first leaves no path (people standing closer together than two stand-offs, a
    goal beside a wall).
 
@@ -17,7 +18,7 @@ clearance-only grid fails about a third of the detour views, and its collisions 
 groups: within a stand-off of another person (the ground truth keeps 1 m from people, the depth
 grid only the 0.3 m clearance), beside the goal, and behind the seen face of an obstacle. The
 person-aware grid removes most of the first group; the runtime configuration (diffusion, this
-check, this fallback) went from 88.0 % to 90.0 % success on the test split and from 89.3 % to
+check, this fallback) went from 88.0 % to 89.7 % success on the test split and from 89.3 % to
 90.3 % on 300 validation views. Giving obstacles a depth behind their seen face, or taking the
 floor outside the view or behind obstacles as blocked, lost more plans than it saved. Even the best of ~30 such grid variants
 per view, chosen by the ground truth, reaches only 94 %: what the depth does not show (the far
@@ -27,13 +28,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
 from planner.astar import astar
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
-from planner.project import floor_grid_from_depth, pixels_to_floor_ned, seen_cells, standing_points_ned
+from planner.project import pixels_to_floor_ned, seen_cells, standing_points_ned
 
 GRID_MARGIN_M = 3.0
 PERSON_RADIUS_M = 0.25
@@ -47,6 +49,9 @@ LYING_EXTENT_M = 2.0
 LYING_TOP_M = 0.5
 # The goal person's depth points scatter this far around their feet (seen at 64×64, measured).
 GOAL_PERSON_REACH_M = 0.6
+# Depth wider than this is subsampled (nearest) before it is put on the grid: 128 px across 87°
+# is 0.12 m at 10 m, about one cell, and a 640×480 frame would cost ~20× the time for nothing.
+GRID_DEPTH_WIDTH_PX = 128
 
 
 @dataclass(frozen=True)
@@ -78,18 +83,26 @@ def clear_disc(grid: FloorGrid, centre_ne: np.ndarray, radius_m: float) -> Floor
     return grid.with_occupied(occupied)
 
 
-def depth_floor_grid(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarray, goal_ne: np.ndarray,
-                     clearance_m: float, resolution_m: float) -> FloorGrid:
-    """Blocked cells seen in ``depth_m`` around start and goal, the goal person's disc cleared.
+def grid_depth(depth_m: np.ndarray) -> np.ndarray:
+    """``depth_m`` at most GRID_DEPTH_WIDTH_PX wide (nearest: every value a real measurement)."""
+    rows, cols = depth_m.shape
+    if cols <= GRID_DEPTH_WIDTH_PX:
+        return depth_m
+    size = (GRID_DEPTH_WIDTH_PX, max(1, round(rows * GRID_DEPTH_WIDTH_PX / cols)))
+    return cv2.resize(np.asarray(depth_m, dtype=np.float32), size, interpolation=cv2.INTER_NEAREST)
+
+
+def clearance_grid(points_ned: np.ndarray, like: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
+                   clearance_m: float) -> FloorGrid:
+    """The standing ``points_ned`` on ``like``, grown by the clearance; the start and goal discs cleared.
 
     Obstacles grow by the clearance plus one cell, so the grid's rounding does not eat into the
     clearance. The start's own disc is cleared too: the vehicle is about to be there, and an
     obstacle's inflation reaching it would otherwise leave no plan at all (on the test split this
     took the fallback's collision-free plans from 82 % to 86 %).
     """
-    inflation_m = clearance_m + resolution_m
-    like = local_grid_spec(np.stack([start_ne, goal_ne]), resolution_m)
-    grid = floor_grid_from_depth(depth_m, view.intrinsics, view.pose, like, inflation_m)
+    inflation_m = clearance_m + like.resolution_m
+    grid = like.with_occupied(inflate(seen_cells(points_ned, like), inflation_m, like.resolution_m))
     grid = clear_disc(grid, start_ne, inflation_m)
     return clear_disc(grid, goal_ne, PERSON_RADIUS_M + inflation_m)
 
@@ -126,17 +139,17 @@ def person_sized_cells(points_ned: np.ndarray, like: FloorGrid, goal_ne: np.ndar
     return seen, person
 
 
-def person_aware_grid(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarray, goal_ne: np.ndarray,
-                      clearance_m: float, resolution_m: float, standoff_m: float = STANDOFF_M) -> FloorGrid:
-    """Blocked cells seen in ``depth_m``: person-sized things grown by the stand-off, the rest by the clearance.
+def person_aware_grid(points_ned: np.ndarray, like: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
+                      clearance_m: float, standoff_m: float = STANDOFF_M) -> FloorGrid:
+    """The standing ``points_ned`` on ``like``: person-sized things grown by the stand-off, the rest
+    by the clearance.
 
     The stand-off is counted from the body's centre, and the depth shows its near surface: people
     grow by stand-off + body radius (+ one cell, as the clearance does). The start and goal discs
-    of the clearance are cleared, as in ``depth_floor_grid``.
+    of the clearance are cleared, as in ``clearance_grid``.
     """
+    resolution_m = like.resolution_m
     inflation_m = clearance_m + resolution_m
-    like = local_grid_spec(np.stack([start_ne, goal_ne]), resolution_m)
-    points_ned = standing_points_ned(depth_m, view.intrinsics, view.pose)
     blocked, person = person_sized_cells(points_ned, like, goal_ne)
     occupied = inflate(blocked, inflation_m, resolution_m) | inflate(
         person, standoff_m + PERSON_RADIUS_M + resolution_m, resolution_m)
@@ -146,9 +159,12 @@ def person_aware_grid(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarra
 
 def depth_floor_grids(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarray, goal_ne: np.ndarray,
                       clearance_m: float, resolution_m: float) -> list[FloorGrid]:
-    """The grids a plan is checked on and A* replans on, strictest first (see the module's docstring)."""
-    return [person_aware_grid(depth_m, view, start_ne, goal_ne, clearance_m, resolution_m),
-            depth_floor_grid(depth_m, view, start_ne, goal_ne, clearance_m, resolution_m)]
+    """The grids a plan is checked on and A* replans on, strictest first (see the module's
+    docstring), on a local grid around start and goal."""
+    like = local_grid_spec(np.stack([start_ne, goal_ne]), resolution_m)
+    points_ned = standing_points_ned(grid_depth(depth_m), view.intrinsics, view.pose)
+    return [person_aware_grid(points_ned, like, start_ne, goal_ne, clearance_m),
+            clearance_grid(points_ned, like, start_ne, goal_ne, clearance_m)]
 
 
 def astar_on_grid_px(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,

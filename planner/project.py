@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, ray_floor_intersection
-from planner.floor_grid import FloorGrid, inflate
+from planner.floor_grid import FloorGrid
 
 FLOOR_TOLERANCE_M = 0.15  # a depth point this close to the floor plane is floor
 COLLISION_STEP_M = 0.05
@@ -82,15 +82,3 @@ def seen_cells(points_ned: np.ndarray, like: FloorGrid) -> np.ndarray:
     seen = np.zeros(like.shape, dtype=bool)
     seen[cells[:, 0], cells[:, 1]] = True
     return seen
-
-
-def floor_grid_from_depth(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
-                          like: FloorGrid, clearance_m: float, min_height_m: float = FLOOR_TOLERANCE_M,
-                          floor_down_m: float = 0.0) -> FloorGrid:
-    """The blocked cells the depth image shows: points standing above the floor, inflated by ``clearance_m``.
-
-    Only what the camera sees is marked; the floor behind an obstacle is taken as free.
-    ``like`` gives the grid's extent and resolution.
-    """
-    points_ned = standing_points_ned(depth_m, intrinsics, pose, min_height_m, floor_down_m)
-    return like.with_occupied(inflate(seen_cells(points_ned, like), clearance_m, like.resolution_m))

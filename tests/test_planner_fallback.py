@@ -3,9 +3,9 @@ import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle, world_to_pixel
 from planner.api import Planner
-from planner.depth_astar import CameraView, depth_floor_grid, person_aware_grid
+from planner.depth_astar import CameraView, depth_floor_grids
 from planner.masks import mask_x0, to_diffusion
-from planner.project import collides, floor_grid_from_depth, pixels_to_floor_ned
+from planner.project import collides, pixels_to_floor_ned
 
 INTRINSICS = CameraIntrinsics.d455(160, 120)
 POSE = camera_pose_from_vehicle(np.array([0.0, 0.0, -2.0]), 0.0, 0.0, 0.0, CameraMount())
@@ -55,12 +55,13 @@ def test_floor_points_of_floor_pixels_match_with_and_without_depth():
 def test_depth_shows_the_wall_on_the_floor_grid():
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     goal_ne = np.array([7.0, 0.0])
-    grid = depth_floor_grid(_depth(True), VIEW, start_ne, goal_ne, clearance_m=0.3, resolution_m=0.1)
+    person_aware, grid = depth_floor_grids(_depth(True), VIEW, start_ne, goal_ne, clearance_m=0.3, resolution_m=0.1)
     assert grid.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
     assert not grid.blocked_at(np.array([[2.0, 0.0], [7.0, 0.0]])).any()
     assert collides(np.array([start_ne, goal_ne]), grid)
-    empty = floor_grid_from_depth(_depth(False), INTRINSICS, POSE, grid, 0.3)
-    assert not empty.occupied.any()
+    assert person_aware.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]  # a wall is no person: clearance only
+    assert not person_aware.blocked_at(np.array([[WALL_NORTH_M, WALL_HALF_WIDTH_M + 0.6]]))[0]
+    assert not any(g.occupied.any() for g in depth_floor_grids(_depth(False), VIEW, start_ne, goal_ne, 0.3, 0.1))
 
 
 def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
@@ -87,9 +88,9 @@ def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     goal_ne = np.array([7.0, 0.0])
     beside = np.array([[4.0, 0.0], [4.0, -0.2]])  # 0.7 m and 0.9 m from the panels' near edge
-    person = person_aware_grid(_depth(panels=(PERSON_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)
+    person = depth_floor_grids(_depth(panels=(PERSON_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
     assert person.blocked_at(beside).all()
-    wide = person_aware_grid(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)
+    wide = depth_floor_grids(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
     assert not wide.blocked_at(beside).any() and wide.blocked_at(np.array([[4.0, 0.5]]))[0]
 
 
@@ -97,7 +98,7 @@ def test_goal_person_is_not_an_obstacle_on_the_person_aware_grid():
     goal_ne = np.array([7.0, 0.0])
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     at_goal = _depth(panels=((6.8, -0.2, 0.2, 1.7),))  # the person's front, 0.2 m before their feet
-    grid = person_aware_grid(at_goal, VIEW, start_ne, goal_ne, 0.3, 0.1)
+    grid = depth_floor_grids(at_goal, VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
     assert not collides(np.array([start_ne, goal_ne]), grid)
 
 
