@@ -4,25 +4,26 @@ The blocked cells are what stands above the floor in the depth image (see
 ``project.standing_points_ned``), on a local grid spanning the start and goal floor points with
 a margin. Two grids, strictest first (``depth_floor_grids``):
 
-1. *person-aware* (``person_aware_grid``): the depth cannot tell a person from a box, so every standing thing whose
-   footprint is person-sized (standing or lying) keeps the stand-off that people get in the
-   ground truth, the rest the vehicle's clearance. The goal person's own points are dropped: the
-   path must reach them (the approach is trimmed to the stand-off later, by the caller).
+1. *person-aware* (``person_aware_grid``): the depth cannot tell a person from a box, so every
+   standing thing whose footprint is person-sized (standing or lying) keeps the stand-off that
+   people get in the ground truth, the rest the vehicle's clearance. The goal person's own points
+   are dropped: the path must reach them (the approach is trimmed to the stand-off later, by the
+   caller).
 2. *clearance only* (``clearance_grid``): everything seen grows by the clearance, the start and
-   goal discs cleared;
-   used when the first leaves no path (people standing closer together than two stand-offs, a
-   goal beside a wall).
+   goal discs cleared; used when the first leaves no path (people standing closer together than
+   two stand-offs, a goal beside a wall).
 
 Why (ours, measured on the test and validation splits with the shipped network): A* on the
 clearance-only grid fails about a third of the detour views, and its collisions fall in three
 groups: within a stand-off of another person (the ground truth keeps 1 m from people, the depth
 grid only the 0.3 m clearance), beside the goal, and behind the seen face of an obstacle. The
-person-aware grid removes most of the first group; the runtime configuration (diffusion, this
+person-aware grid removes part of the first group: the runtime configuration (diffusion, this
 check, this fallback) went from 88.0 % to 89.7 % success on the test split and from 89.3 % to
 90.3 % on 300 validation views. Giving obstacles a depth behind their seen face, or taking the
-floor outside the view or behind obstacles as blocked, lost more plans than it saved. Even the best of ~30 such grid variants
-per view, chosen by the ground truth, reaches only 94 %: what the depth does not show (the far
-side of things, people hidden from view) caps any depth-only fallback there.
+floor outside the view or behind obstacles as blocked, lost more plans than it saved. Even the
+best of ~30 such grid variants per view, chosen by the ground truth, reaches only 94 %: what the
+depth does not show (the far side of things, people hidden from view) caps any depth-only
+fallback there.
 """
 from __future__ import annotations
 
