@@ -12,6 +12,7 @@ only the shortest-path step that reads it.
 """
 from __future__ import annotations
 
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -164,6 +165,7 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
              progress: Callable[[str], None] = lambda _: None) -> dict:
     """All metrics as a JSON-ready dict; the first of ``ddim_steps`` is also compared with DDPM."""
     cv2.setNumThreads(threads)  # the ONNX network runs on OpenCV dnn's thread pool
+    load_before = os.getloadavg()  # the times below are only as good as the machine was quiet
     samples = load_split(Path(data_dir), "test", limit)
     indices = list(range(len(samples["start_px"])))
     intrinsics = planner_intrinsics()
@@ -198,6 +200,8 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
             samples["depth_m"][i], CameraView(intrinsics, camera_pose_of(samples, i)),
             samples["start_px"][i], samples["goal_px"][i], 0.3, 0.1), True), samples, indices)
     return {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()}, {threads} CPU threads",
+            "load_average_before": [round(x, 2) for x in load_before],
+            "load_average_after": [round(x, 2) for x in os.getloadavg()],
             "test_samples": len(indices), "ddim_steps": list(ddim_steps), "weights": str(weights_pt),
             "methods": methods}
 
