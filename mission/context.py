@@ -55,6 +55,7 @@ class MissionClock:
 
 # How long a sighting of someone (anyone, not only the person sought) is kept in mind.
 PEOPLE_MEMORY_S = 3.0
+SAME_PLACE_M = 0.5      # sightings in two frames this close together are the same person
 
 
 class SimulatedClock:
@@ -108,8 +109,12 @@ class MissionContext:
         self.people_seen += [(time_s, ne) for ne in people_ne]
 
     def people_near_ne(self, now_s: float) -> list[np.ndarray]:
-        """Where people were seen within the last ``PEOPLE_MEMORY_S`` (newest first)."""
-        return [np.asarray(ne, dtype=float) for t, ne in reversed(self.people_seen) if now_s - t <= PEOPLE_MEMORY_S]
+        """Where people were seen within the last ``PEOPLE_MEMORY_S`` (newest first), each seen
+        in at least two frames there: one stray box is not a person."""
+        recent = [(t, np.asarray(ne, dtype=float)) for t, ne in reversed(self.people_seen)
+                  if now_s - t <= PEOPLE_MEMORY_S]
+        return [ne for t, ne in recent
+                if any(other_t != t and np.linalg.norm(other - ne) < SAME_PLACE_M for other_t, other in recent)]
 
     def stop_flying(self) -> None:
         """Stop streaming the path and hold; never raises (it runs while things go wrong)."""

@@ -136,9 +136,10 @@ def path_inside_fence(path_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: fl
 
 def detour_around(path_ned: np.ndarray, person_ne: np.ndarray, radius_m: float) -> np.ndarray | None:
     """``path_ned`` (the vehicle's position first) bent round a person it passes within
-    ``radius_m`` of: two waypoints abreast of the person, ``radius_m`` out on the side the path
-    already passes, replace that stretch. A path that *ends* within ``radius_m`` is cut where it
-    reaches that circle instead. ``None`` when the path keeps clear.
+    ``radius_m`` of: two waypoints ``radius_m`` out from the person, on the side the path already
+    passes, before and after them along the leg, replace that stretch (waypoints inside the
+    circle are dropped). A path that *ends* within ``radius_m`` is cut where it reaches that
+    circle instead. ``None`` when the path keeps clear, or leaves the circle it starts in.
     """
     path_ned = np.asarray(path_ned, dtype=float)
     person_ne = np.asarray(person_ne, dtype=float)[:2]
@@ -150,16 +151,18 @@ def detour_around(path_ned: np.ndarray, person_ne: np.ndarray, radius_m: float) 
         if length_m < 1e-6:
             continue
         unit_ne = along_ne / length_m
-        if i == 0 and np.linalg.norm(a[:2] - person_ne) < radius_m and (a[:2] - person_ne) @ unit_ne >= 0:
-            continue   # already this near and leaving: going round would mean turning back
-        s_m = float(np.clip((person_ne - a[:2]) @ unit_ne, 0.0, length_m))
-        nearest_ne = a[:2] + s_m * unit_ne
+        person_s_m = float((person_ne - a[:2]) @ unit_ne)     # where the person is, along the leg
+        if person_s_m <= 0.0:
+            continue   # behind this leg's start: it only leaves them
+        nearest_ne = a[:2] + min(person_s_m, length_m) * unit_ne
         if np.linalg.norm(person_ne - nearest_ne) >= radius_m:
             continue
         normal_ne = np.array([-unit_ne[1], unit_ne[0]])
         if (nearest_ne - person_ne) @ normal_ne < 0:   # round the side the path already passes
             normal_ne = -normal_ne
         abreast_ne = person_ne + normal_ne * radius_m
-        around_ned = np.array([[*(abreast_ne - unit_ne * radius_m), b[2]], [*(abreast_ne + unit_ne * radius_m), b[2]]])
-        return np.vstack([path_ned[:i + 1], around_ned, path_ned[i + 1:]])
+        before_ne = abreast_ne - unit_ne * min(radius_m, person_s_m)
+        around_ned = np.array([[*before_ne, b[2]], [*(abreast_ne + unit_ne * radius_m), b[2]]])
+        rest_ned = [p for p in path_ned[i + 1:] if np.linalg.norm(p[:2] - person_ne) >= radius_m]
+        return np.vstack([path_ned[:i + 1], around_ned, *([np.array(rest_ned)] if rest_ned else [])])
     return None
