@@ -7,7 +7,8 @@ first autopilot HEARTBEAT, ask for the messages the telemetry cache needs with
 ``MAV_CMD_SET_MESSAGE_INTERVAL``, and check every command against its ``COMMAND_ACK``.
 
 Threads: a reader folds every received message into the telemetry cache, hands replies to
-whoever waits for them and watches the vehicle heartbeat; a heartbeat thread keeps us visible.
+whoever waits for them and watches the vehicle heartbeat; a heartbeat thread keeps us visible
+(on a simulated clock the link's owner sends the heartbeat instead, on that clock).
 Callers never touch the socket.
 """
 from __future__ import annotations
@@ -36,7 +37,6 @@ _FORCE_DISARM_MAGIC = 21196          # ArduPilot's param2 for "disarm even when 
 _PARAM_ID_MAX_LEN = 16
 _READER_IDLE_S = 0.05
 _HEARTBEAT_PERIOD_S = 1.0
-_CLOCK_POLL_S = 0.005   # wall seconds between looks at a simulated clock
 # How long a refused take-off retry waits for the climb of an earlier attempt (ArduCopter
 # spools up for about 3.5 s before it leaves the ground).
 TAKEOFF_CLIMB_CONFIRM_S = 5.0
@@ -103,7 +103,12 @@ class VehicleLink:
             self._conn.setup_signing(self.signing_key, sign_outgoing=True)
         if self._tlog_path is not None:
             self._tlog = TlogWriter(self._tlog_path)
-        for target, name in ((self._read_loop, "mavlink-reader"), (self._heartbeat_loop, "mavlink-heartbeat")):
+        threads = [(self._read_loop, "mavlink-reader")]
+        if self._clock is time.monotonic:
+            threads.append((self._heartbeat_loop, "mavlink-heartbeat"))
+        else:   # the vehicle's clock: its owner calls send_heartbeat once a second of it
+            self.send_heartbeat()
+        for target, name in threads:
             thread = threading.Thread(target=target, name=name, daemon=True)
             thread.start()
             self._threads.append(thread)
@@ -365,21 +370,19 @@ class VehicleLink:
             if self._tlog is not None:
                 self._tlog.write(msg.get_msgbuf(), self._unix_time_s())
 
+    def send_heartbeat(self) -> None:
+        """One HEARTBEAT, as an onboard controller: what the autopilot's GCS failsafe listens for."""
+        try:
+            self._send(self._conn.mav.heartbeat_encode(
+                mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE))
+        except OSError as error:
+            log.warning("heartbeat not sent: %s", error)
+
     def _heartbeat_loop(self) -> None:
-        heartbeat = self._conn.mav.heartbeat_encode(
-            mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
         while not self._stop.is_set():
-            try:
-                self._send(heartbeat)
-            except OSError as error:
-                log.warning("heartbeat not sent: %s", error)
+            self.send_heartbeat()
             # 1 Hz of vehicle time: a SITL at 10x must see the heartbeats its GCS failsafe expects.
-            if self._clock is time.monotonic:
-                self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
-            else:   # the vehicle's own clock: wait for a second of it to pass
-                due_s = self._clock() + _HEARTBEAT_PERIOD_S
-                while self._clock() < due_s and not self._stop.wait(_CLOCK_POLL_S):
-                    pass
+            self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
 
     def _read_loop(self) -> None:
         failing = False

@@ -41,6 +41,7 @@ TICK_PERIOD_S = 0.1
 # Wall seconds to wait for the telemetry the SITL sent before ticking without it (loopback:
 # only a link that is going down makes this run out).
 LOCKSTEP_TELEMETRY_WAIT_S = 5.0
+HEARTBEAT_PERIOD_S = 1.0
 
 OUTCOME_SUCCEEDED = "succeeded"
 OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
@@ -76,6 +77,7 @@ class Executive:
         self.progress = progress
         self._interrupted = threading.Event()
         self.tick_durations_s: list[float] = []
+        self._heartbeat_s = -HEARTBEAT_PERIOD_S
 
     def interrupt(self) -> None:
         """Ask the loop to stop at the next tick and bring the vehicle to a safe state."""
@@ -175,6 +177,10 @@ class Executive:
                 ctx.streamer.step()
             except Exception as error:  # noqa: BLE001 - as the streaming thread: the link may come back
                 log.warning("setpoint not sent: %s", error)
+        if next_tick_s - self._heartbeat_s >= HEARTBEAT_PERIOD_S - 1e-6:
+            # 1 Hz of simulated time, from the tick: the GCS failsafe hears it however busy the host
+            ctx.link.send_heartbeat()
+            self._heartbeat_s = next_tick_s
         if self.perception is not None:
             self.perception.finish()
         ctx.finish_computing()

@@ -70,14 +70,15 @@ def test_same_seed_same_flight_idle_or_loaded(mission, idle_flight, tmp_path):
     for summary in (idle, loaded):
         frames_per_s = summary["frames_perceived"] / summary["duration_s"]
         assert frames_per_s == pytest.approx(FRAME_RATE_HZ, abs=0.1)
-    # and the flight is the same, step by step: commands that the workers send (arming, the
-    # take-off) may be read a tick apart when the host is busy; nothing else moves
+    # and the flight is the same, step by step. Commands the workers send (arming, the take-off,
+    # the landing) may be read a tick apart when the host is busy, and a mode they wait to see
+    # confirmed by the next 1 Hz heartbeat then shows a second later: that much may differ
     assert [(s["name"], s["result"]) for s in idle["steps"]] == [(s["name"], s["result"]) for s in loaded["steps"]]
     for a, b in zip(idle["steps"], loaded["steps"]):
-        assert a["start_s"] == pytest.approx(b["start_s"], abs=0.35), (a, b)
-    assert idle["duration_s"] == pytest.approx(loaded["duration_s"], abs=0.35)
+        assert a["start_s"] == pytest.approx(b["start_s"], abs=1.05), (a, b)
+    assert idle["duration_s"] == pytest.approx(loaded["duration_s"], abs=1.05)
     # the frames come at the same simulated times: one every 1 / FRAME_RATE_HZ seconds
-    assert abs(idle["frames_perceived"] - loaded["frames_perceived"]) <= 0.35 * FRAME_RATE_HZ + 1
+    assert abs(idle["frames_perceived"] - loaded["frames_perceived"]) <= 1.05 * FRAME_RATE_HZ + 1
     assert loaded["wall_s"] > idle["wall_s"]      # the load was real: it only cost wall time
 
 
