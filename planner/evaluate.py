@@ -22,7 +22,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from planner.api import Planner
+from planner.api import DEFAULT_DDIM_STEPS, Planner
 from planner.astar import path_length
 from planner.dataset import camera_pose_of, load_split, occupancy_grid_of, planner_intrinsics
 from planner.depth_astar import CameraView, astar_on_depth_px
@@ -163,7 +163,8 @@ def run_drawn(samples: dict[str, np.ndarray], indices: list[int],
 def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: tuple[int, ...] = (4,),
              ddpm_subset: int = 50, limit: int | None = None, threads: int = 2, seed: int = 0,
              progress: Callable[[str], None] = lambda _: None) -> dict:
-    """All metrics as a JSON-ready dict; the first of ``ddim_steps`` is also compared with DDPM."""
+    """All metrics as a JSON-ready dict; the default sampler (DDIM-2) if asked for, else the first of
+    ``ddim_steps``, also runs with the fallback and is compared with DDPM."""
     cv2.setNumThreads(threads)  # the ONNX network runs on OpenCV dnn's thread pool
     load_before = os.getloadavg()  # the times below are only as good as the machine was quiet
     samples = load_split(Path(data_dir), "test", limit)
@@ -175,9 +176,12 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
         progress(f"diffusion, DDIM {steps} steps (ONNX on OpenCV dnn)")
         planner = Planner.from_weights("onnx", weights_pt, steps=steps, seed=seed)
         methods[f"diffusion_ddim{steps}"] = summarise(run_planner(planner, samples, indices, True), samples, indices)
-    fast = Planner.from_weights("onnx", weights_pt, steps=ddim_steps[0], seed=seed)
-    progress(f"diffusion, DDIM {ddim_steps[0]} steps, A* fallback on the depth image")
-    methods[f"diffusion_ddim{ddim_steps[0]}_with_fallback"] = summarise(
+    # The runtime's own sampler, when it is among those asked for, is the one run with the
+    # fallback and compared with DDPM: that is the configuration the executive flies.
+    runtime_steps = DEFAULT_DDIM_STEPS if DEFAULT_DDIM_STEPS in ddim_steps else ddim_steps[0]
+    fast = Planner.from_weights("onnx", weights_pt, steps=runtime_steps, seed=seed)
+    progress(f"diffusion, DDIM {runtime_steps} steps, A* fallback on the depth image")
+    methods[f"diffusion_ddim{runtime_steps}_with_fallback"] = summarise(
         run_planner(fast, samples, indices, True, with_fallback=True), samples, indices)
 
     subset = indices[:ddpm_subset]
@@ -185,7 +189,7 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
     slow = Planner.from_weights("onnx", weights_pt, steps=None, seed=seed)
     methods[f"diffusion_ddpm{slow.schedule.num_steps}"] = summarise(
         run_planner(slow, samples, subset, True), samples, subset)
-    methods[f"diffusion_ddim{ddim_steps[0]}_on_ddpm_subset"] = summarise(
+    methods[f"diffusion_ddim{runtime_steps}_on_ddpm_subset"] = summarise(
         run_planner(fast, samples, subset, False), samples, subset)
 
     progress("baselines")
