@@ -63,3 +63,48 @@ def test_a_leg_ending_beside_someone_stops_at_the_circle_and_one_leaving_is_not_
     assert horizontal_distance_m(short[-1], [6.5, -6.5, 0]) == pytest.approx(1.5, abs=1e-6)
     leaving = np.array([[7.4, -6.3, -1.5], [7.0, -3.5, -1.5]])   # just handed over, flying away
     assert detour_around(leaving, np.array([8.5, -6.5]), 1.5) is None
+
+
+class _Link:
+    def __init__(self) -> None:
+        self.targets: list[list[float]] = []
+
+    def send_position_target_ned(self, position_ned, yaw_rad=None, velocity_ned=None) -> None:
+        self.targets.append([float(v) for v in position_ned])
+
+
+@pytest.fixture
+def board():
+    import py_trees
+    from py_trees.common import Access
+
+    from mission import blackboard as bb
+    py_trees.blackboard.Blackboard.clear()
+    client = py_trees.blackboard.Client(name="test")
+    for key in (*bb.VEHICLE_KEYS, bb.SAFETY_TRIPPED):
+        client.register_key(key=key, access=Access.WRITE)
+    client.set(bb.SAFETY_TRIPPED, None)
+    client.set(bb.ARMED, True)
+    client.set(bb.TIME_S, 10.0)
+    return client
+
+
+def test_the_safe_state_holds_inside_the_fence_and_skips_the_hold_on_a_low_battery(board):
+    from py_trees.common import Status
+
+    from mission import blackboard as bb
+    from mission.behaviours.vehicle import Hold
+    from mission.context import MissionContext
+    from mission.loader import load_mission
+
+    ctx = MissionContext(load_mission("missions/search_and_locate.yaml"))
+    ctx.link = _Link()
+    board.set(bb.POSITION_NED, [18.6, FENCE.east_max_m + 0.06, -1.5])   # just over the east line
+    hold = Hold(ctx, 2.0, only_if_armed=True, fence=FENCE)
+    hold.tick_once()
+    assert hold.status == Status.RUNNING
+    assert ctx.link.targets == [[18.6, FENCE.east_max_m - FENCE_MARGIN_M, -1.5]]   # brought back in
+    board.set(bb.SAFETY_TRIPPED, "battery 29% is below the minimum 30%")
+    hold = Hold(ctx, 2.0, only_if_armed=True, fence=FENCE)
+    hold.tick_once()
+    assert hold.status == Status.SUCCESS and hold.feedback_message == "battery low: no hold"
