@@ -108,3 +108,24 @@ def test_the_safe_state_holds_inside_the_fence_and_skips_the_hold_on_a_low_batte
     hold = Hold(ctx, 2.0, only_if_armed=True, fence=FENCE)
     hold.tick_once()
     assert hold.status == Status.SUCCESS and hold.feedback_message == "battery low: no hold"
+
+
+def test_an_approach_cut_short_by_the_fence_arrives_where_its_path_ends(board):
+    from mission import blackboard as bb
+    from mission.behaviours.approach import ApproachTarget
+    from mission.context import MissionContext
+    from mission.loader import load_mission
+
+    mission = load_mission("missions/search_and_locate.yaml")
+    approach = ApproachTarget(MissionContext(mission), "victim", 1.0, mission.planner)
+    approach.settling, approach.fence_limited = True, True
+    approach.final_ned = np.array([19.0, 9.5, -1.5])           # the fenced end, 1.3 m from the victim
+    board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
+    board.set(bb.POSITION_NED, [19.05, 9.48, -1.5])
+    assert approach._arrived(1.3)
+    assert not approach._arrived(0.95)                          # never inside the stand-off
+    board.set(bb.POSITION_NED, [18.5, 9.0, -1.5])               # still on its way there
+    assert not approach._arrived(1.6)
+    approach.fence_limited = False                               # an ordinary approach: the band
+    board.set(bb.POSITION_NED, [19.05, 9.48, -1.5])
+    assert not approach._arrived(1.3) and approach._arrived(1.1)

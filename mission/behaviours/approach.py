@@ -3,7 +3,9 @@
 It replans on a period and whenever the tracked goal has moved more than a threshold; planning
 runs on a worker and its path is handed to the path streamer when it arrives. It succeeds when
 the horizontal distance to the person is within ``STANDOFF_TOLERANCE_M`` beyond the stand-off;
-every path it flies ends on the stand-off circle plus a margin, so it never aims closer.
+every path it flies ends on the stand-off circle plus a margin, so it never aims closer, and
+inside the geofence less its margin: someone standing at the fence line is approached as near
+as the fence allows, and the approach succeeds once settled there.
 
 The goal is an estimate and may be wrong, so every tick the latest depth frame is checked too
 (:mod:`mission.proximity`): anything standing closer than the stand-off in the direction of
@@ -31,6 +33,8 @@ SETTLE_DISTANCE_M = 0.5
 SETTLED_SPEED_MPS = 0.1
 # Blocked by something this close to the goal estimate: that is the person, the approach is done.
 BLOCKED_BY_PERSON_M = 1.0
+# Settled this near the end of a path the geofence cut short: the approach is done.
+FENCE_ARRIVAL_M = 0.2
 
 
 class ApproachTarget(MissionBehaviour):
@@ -50,6 +54,7 @@ class ApproachTarget(MissionBehaviour):
         self.final_yaw_rad = 0.0
         self.settling = False
         self.blocked_m: float | None = None   # the depth distance that stopped the vehicle
+        self.fence_limited = False            # the last path ends short of the stand-off: the fence
         self.proximity: DepthProximity | None = None
 
     def initialise(self) -> None:
@@ -59,6 +64,7 @@ class ApproachTarget(MissionBehaviour):
         self.final_ned = None
         self.settling = False
         self.blocked_m = None
+        self.fence_limited = False
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
@@ -74,7 +80,8 @@ class ApproachTarget(MissionBehaviour):
         self._settle(position_ned)
         if self._arrived(distance_m):
             self.ctx.stop_flying()
-            self.feedback_message = f"at {distance_m:.2f} m from {self.role}"
+            self.feedback_message = f"at {distance_m:.2f} m from {self.role}" + (
+                ", as near as the geofence allows" if self.fence_limited else "")
             return Status.SUCCESS
         if self.blocked_m is not None:
             self.feedback_message = f"holding: something {self.blocked_m:.2f} m ahead, {distance_m:.2f} m from goal"
@@ -109,6 +116,9 @@ class ApproachTarget(MissionBehaviour):
         # planned from where the vehicle was: fly on from where it is now, inside the geofence
         waypoints_ned = path_inside_fence(continue_from(self.position_ned(), plan.waypoints_ned[1:]), goal_ned,
                                           self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.safety.geofence)
+        # someone at (or past) the fence line: the stand-off circle lies outside it, the path ends short
+        self.fence_limited = (horizontal_distance_m(waypoints_ned[-1], goal_ned)
+                              > self.standoff_m + STANDOFF_MARGIN_M + STANDOFF_TOLERANCE_M / 2)
         settled_near = (self.settling and self.final_ned is not None
                         and horizontal_distance_m(waypoints_ned[-1], self.final_ned) < SETTLE_DISTANCE_M)
         self.final_ned = waypoints_ned[-1]
@@ -155,6 +165,9 @@ class ApproachTarget(MissionBehaviour):
             return False
         if self.blocked_m is not None:  # stopped by the depth guard: done if that was the person
             return distance_m <= self.standoff_m + BLOCKED_BY_PERSON_M
+        if self.fence_limited:   # stopped where the fenced path ends, as near as the fence allows
+            return (distance_m >= self.standoff_m and self.final_ned is not None
+                    and horizontal_distance_m(self.position_ned(), self.final_ned) <= FENCE_ARRIVAL_M)
         return self.standoff_m <= distance_m <= self.standoff_m + STANDOFF_TOLERANCE_M
 
     def terminate(self, new_status: Status) -> None:
