@@ -162,7 +162,9 @@ def detour_around(path_ned: np.ndarray, person_ne: np.ndarray, radius_m: float) 
             normal_ne = -normal_ne
         abreast_ne = person_ne + normal_ne * radius_m
         before_ne = abreast_ne - unit_ne * min(radius_m, person_s_m)
-        around_ned = np.array([[*before_ne, b[2]], [*(abreast_ne + unit_ne * radius_m), b[2]]])
+        # never past the leg's end: a detour beyond a corner would fly back to it afterwards
+        after_ne = abreast_ne + unit_ne * max(0.0, min(radius_m, length_m - person_s_m))
+        around_ned = np.array([[*before_ne, b[2]], [*after_ne, b[2]]])
         rest_ned = [p for p in path_ned[i + 1:] if np.linalg.norm(p[:2] - person_ne) >= radius_m]
         return np.vstack([path_ned[:i + 1], around_ned, *([np.array(rest_ned)] if rest_ned else [])])
     return None

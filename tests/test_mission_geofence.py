@@ -129,3 +129,11 @@ def test_an_approach_cut_short_by_the_fence_arrives_where_its_path_ends(board):
     approach.fence_limited = False                               # an ordinary approach: the band
     board.set(bb.POSITION_NED, [19.05, 9.48, -1.5])
     assert not approach._arrived(1.3) and approach._arrived(1.1)
+
+
+def test_a_detour_round_someone_by_a_corner_does_not_fly_past_the_corner_and_back():
+    path = np.array([[7.2, -5.4, -1.5], [7.0, -3.5, -1.5], [11.0, -4.5, -1.5]])
+    bent = detour_around(path, np.array([6.3, -3.9]), 1.5)     # beside the corner (7.0, -3.5)
+    along = [float((p[:2] - path[0, :2]) @ (path[1, :2] - path[0, :2])) for p in bent[:3]]
+    assert along == sorted(along)                               # always onwards along the first leg
+    assert all(horizontal_distance_m(p, [6.3, -3.9, 0]) >= 1.5 - 1e-6 for p in bent[1:])

@@ -99,6 +99,8 @@ class FlyTo(MissionBehaviour):
         if done and distance_m < ARRIVAL_TOLERANCE_M:
             self.feedback_message = f"arrived ({distance_m:.2f} m)"
             return Status.SUCCESS
+        if done:   # the path ended short of the site (a detour's): fly straight on to it
+            self._fly(np.vstack([self.position_ned(), self.points_ned[-1]]))
         self.feedback_message = f"{distance_m:.1f} m to go"
         return Status.RUNNING
 
