@@ -37,6 +37,15 @@ def test_launch_refuses_without_connection_or_camera(tmp_path, capsys):
     assert "explicit camera" in capsys.readouterr().err
 
 
+def test_launch_refuses_the_oracle_detector(tmp_path, capsys):
+    mission = tmp_path / "oracle.yaml"
+    text = Path(MISSION).read_text().replace("detector: yolo", "detector: oracle")
+    mission.write_text(text.replace("world: worlds/", f"world: {Path(MISSION).parent.resolve()}/worlds/"))
+    assert main(["launch", str(mission), "--connect", "udpin:127.0.0.1:14550", "--camera", str(tmp_path)]) == 2
+    error = capsys.readouterr().err
+    assert "perception.detector" in error and "oracle.yaml" in error and len(error.strip().splitlines()) == 1
+
+
 def test_dry_run_rejects_a_bad_speedup(capsys):
     assert main(["dry-run", MISSION, "--speedup", "0"]) == 2
     assert "--speedup" in capsys.readouterr().err

@@ -37,6 +37,11 @@ def run(args: argparse.Namespace) -> int:
     if not args.camera:
         raise InputError("a real flight needs an explicit camera source", field="--camera")
     mission = apply_detector_arguments(load_mission(args.mission), args)
+    if mission.perception.detector == "oracle":
+        # The oracle reads the simulator's ground truth: on a real camera it would never see anyone.
+        raise InputError("a real flight needs a detector that looks at the frames: "
+                         "'perception.detector: yolo' (or --weights MODEL.onnx)",
+                         file=mission.path, field="perception.detector")
     if mission.safety.geofence is None:
         raise InputError("a real flight needs a geofence (safety.geofence)", file=mission.path, field="safety.geofence")
     camera = open_camera(args.camera)
