@@ -21,7 +21,6 @@ from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
 from mission.geometry import continue_from, horizontal_distance_m, path_inside_fence, yaw_towards_rad
-from mission.proximity import DepthProximity
 from mission.schema import PlannerConfig
 
 STANDOFF_TOLERANCE_M = 0.2
@@ -55,7 +54,6 @@ class ApproachTarget(MissionBehaviour):
         self.settling = False
         self.blocked_m: float | None = None   # the depth distance that stopped the vehicle
         self.fence_limited = False            # the last path ends short of the stand-off: the fence
-        self.proximity: DepthProximity | None = None
 
     def initialise(self) -> None:
         self.job = None
@@ -131,13 +129,9 @@ class ApproachTarget(MissionBehaviour):
     def _guard(self, position_ned: np.ndarray, goal_ned: np.ndarray) -> None:
         """Stop and hold where the vehicle is once the depth frame shows something inside the
         stand-off in the direction of travel (or of the camera, when hovering)."""
-        if self.blocked_m is not None or self.ctx.planner is None:
+        if self.blocked_m is not None:
             return
-        if self.proximity is None:
-            self.proximity = DepthProximity(self.ctx.planner.intrinsics)
-        ahead_m = self.proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
-                                                   self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
-                                                   self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, self.standoff_m)
+        ahead_m = self.standoff_intrusion_m(position_ned, goal_ned, self.standoff_m)
         if ahead_m is None:
             return
         self.blocked_m = ahead_m

@@ -10,6 +10,7 @@ from py_trees.common import Access, Status
 
 from mission import blackboard as bb
 from mission.context import MissionContext
+from mission.proximity import DepthProximity
 
 
 class MissionBehaviour(py_trees.behaviour.Behaviour):
@@ -24,6 +25,7 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
             self.board.register_key(key=key, access=Access.READ)
         for key in writes:
             self.board.register_key(key=key, access=Access.WRITE)
+        self._proximity: DepthProximity | None = None   # made on first use: it remembers recent frames
 
     def read(self, key: str, default: Any = None) -> Any:
         try:
@@ -39,6 +41,18 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
 
     def altitude_m(self) -> float:
         return -float(self.position_ned()[2])
+
+    def standoff_intrusion_m(self, position_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float) -> float | None:
+        """How far ahead the latest depth frame shows a body inside the stand-off, in the direction
+        of travel (or of the camera, when hovering); None when nothing is, or with no planner's
+        camera model to read the depth with (:mod:`mission.proximity`)."""
+        if self.ctx.planner is None:
+            return None
+        if self._proximity is None:
+            self._proximity = DepthProximity(self.ctx.planner.intrinsics)
+        return self._proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
+                                                 self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
+                                                 self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, standoff_m)
 
 
 class Job:

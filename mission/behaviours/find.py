@@ -16,7 +16,6 @@ from mission.behaviours.base import MissionBehaviour
 from mission.context import MissionContext
 from mission.geometry import clip_to_fence, standoff_point_inside, yaw_towards_rad
 from mission.perception_loop import frame_blind
-from mission.proximity import DepthProximity
 from mission.schema import Geofence
 
 TRACKING = "tracking"
@@ -68,7 +67,6 @@ class CoastToLastKnownGoal(MissionBehaviour):
         self.standoff_m = standoff_m
         self.flying_to_ne: np.ndarray | None = None
         self.hold_ned: np.ndarray | None = None      # where the guard stopped the coast
-        self.proximity: DepthProximity | None = None
 
     def initialise(self) -> None:
         self.flying_to_ne = None
@@ -102,13 +100,7 @@ class CoastToLastKnownGoal(MissionBehaviour):
         return Status.RUNNING
 
     def _blocked(self, position_ned: np.ndarray, goal_ned: np.ndarray) -> bool:
-        if self.ctx.planner is None:
-            return False
-        if self.proximity is None:
-            self.proximity = DepthProximity(self.ctx.planner.intrinsics)
-        ahead_m = self.proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
-                                                   self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
-                                                   self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, self.standoff_m)
+        ahead_m = self.standoff_intrusion_m(position_ned, goal_ned, self.standoff_m)
         if ahead_m is None:
             return False
         self.ctx.record(event="proximity", role=self.role, ahead_m=round(ahead_m, 3))
