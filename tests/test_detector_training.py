@@ -30,3 +30,19 @@ def test_renders_trains_offline_and_exports_a_model_the_runtime_reads(tmp_path, 
     detector = YoloOnnxDetector(model)
     assert detector.input_size == 64
     assert isinstance(detector.detect(np.zeros((48, 64, 3), np.uint8)), list)
+
+
+def test_a_new_run_starts_from_an_earlier_runs_checkpoint(tmp_path):
+    from mission.cli import main
+
+    common = ["--data", str(tmp_path / "data"), "--train-frames", "4", "--val-frames", "2", "--epochs", "1",
+              "--imgsz", "64", "--batch", "2", "--threads", "1"]
+    assert main(["train-detector", *common, "--run-dir", str(tmp_path / "first")]) == 0
+    first_best = tmp_path / "first" / "train" / "weights" / "best.pt"
+    model = tmp_path / "second.onnx"
+    assert main(["train-detector", *common, "--run-dir", str(tmp_path / "second"),
+                 "--init-weights", str(first_best), "--export", str(model)]) == 0
+    provenance = json.loads(model.with_suffix(".json").read_text())
+    assert provenance["settings"]["init_weights"] == str(first_best)
+    assert main(["train-detector", *common, "--run-dir", str(tmp_path / "third"),
+                 "--init-weights", str(tmp_path / "missing.pt")]) == 2

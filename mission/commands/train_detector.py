@@ -37,6 +37,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fraction", type=float, default=1.0, help="share of the training frames used")
     parser.add_argument("--time-hours", type=float, help="stop after this many hours (ultralytics 'time')")
     parser.add_argument("--resume", action="store_true", help="continue the run in RUN_DIR from last.pt")
+    parser.add_argument("--init-weights", type=Path,
+                        help="start a new run (fresh learning-rate schedule) from a checkpoint an earlier "
+                             "train-detector run wrote, e.g. its best.pt")
     parser.add_argument("--render-only", action="store_true", help="write the dataset and stop")
     parser.add_argument("--export", type=Path,
                         help="write the best checkpoint as ONNX here, with a provenance .json beside it")
@@ -52,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("must be a multiple of 32 (the network's largest stride)", field="--imgsz")
     if not 0.0 < args.fraction <= 1.0:
         raise InputError("must be in (0, 1]", field="--fraction")
+    if args.resume and args.init_weights is not None:
+        raise InputError("--resume continues a run, --init-weights starts one: give one of them",
+                         field="--init-weights")
     data_yaml = _dataset(args)
     if args.render_only:
         return 0
@@ -62,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     require_ultralytics()
     settings = TrainSettings(data_yaml=data_yaml, run_dir=args.run_dir, epochs=args.epochs, imgsz=args.imgsz,
                              batch=args.batch, threads=args.threads, seed=args.seed,
-                             close_mosaic=args.close_mosaic, warmup_epochs=args.warmup_epochs, time_hours=args.time_hours, fraction=args.fraction)
+                             close_mosaic=args.close_mosaic, warmup_epochs=args.warmup_epochs, time_hours=args.time_hours, fraction=args.fraction,
+                             init_weights=args.init_weights)
     best = train(settings, resume=args.resume)
     if args.export is not None:
         onnx_path = export_onnx(best, args.export, args.imgsz)

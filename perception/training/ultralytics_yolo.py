@@ -6,7 +6,8 @@ imported and sets ``YOLO_OFFLINE`` (no online checks, no analytics), ``YOLO_AUTO
 (no pip calls) and a config directory inside the run directory; plots are off (they would fetch
 a font) and the model is built from ``yolo11n.yaml``, the architecture alone, so no pretrained
 weights are fetched. Checkpoints go to ``RUN_DIR/train/weights/{last,best}.pt`` every epoch;
-``resume`` continues from ``last.pt``.
+``resume`` continues an interrupted run from ``last.pt``; ``init_weights`` starts a new run (a
+fresh learning-rate schedule) from a checkpoint an earlier run of this module wrote.
 """
 from __future__ import annotations
 
@@ -38,6 +39,7 @@ class TrainSettings:
     cache_images: bool = True
     time_hours: float | None = None
     fraction: float = 1.0
+    init_weights: Path | None = None
 
 
 def require_ultralytics() -> None:
@@ -80,7 +82,11 @@ def train(settings: TrainSettings, resume: bool = False) -> Path:
             raise InputError("no checkpoint to resume from", file=checkpoint)
         model = YOLO(str(checkpoint))
     else:
-        model = YOLO(ARCHITECTURE)  # the architecture only: weights start random
+        model = YOLO(ARCHITECTURE)  # the architecture only: weights start random ...
+        if settings.init_weights is not None:  # ... unless a finished run of ours is continued
+            if not settings.init_weights.is_file():
+                raise InputError("checkpoint not found", file=settings.init_weights, field="--init-weights")
+            model.load(str(settings.init_weights))
     for event in ("on_pretrain_routine_start", "on_train_epoch_start", "on_val_start"):
         model.add_callback(event, keep_threads)
     if resume:
@@ -89,7 +95,10 @@ def train(settings: TrainSettings, resume: bool = False) -> Path:
         model.train(
             data=str(settings.data_yaml), epochs=settings.epochs, imgsz=settings.imgsz,
             batch=settings.batch, workers=0, device="cpu", seed=settings.seed, deterministic=False,
-            project=str(settings.run_dir.resolve()), name="train", exist_ok=True, pretrained=False,
+            project=str(settings.run_dir.resolve()), name="train", exist_ok=True,
+            # The trainer loads the checkpoint again into the one-class model it builds; the load
+            # above (into yolo11n.yaml's 80-class head) only marks the model as seeded.
+            pretrained=str(settings.init_weights) if settings.init_weights is not None else False,
             plots=False, amp=False, close_mosaic=settings.close_mosaic,
             cache="ram" if settings.cache_images else False, time=settings.time_hours,
             fraction=settings.fraction,
