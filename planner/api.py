@@ -20,7 +20,7 @@ import numpy as np
 
 from common.errors import InputError
 from planner.denoisers import OnnxDenoiser
-from planner.depth_astar import CameraView, astar_on_grids_px, depth_floor_grids
+from planner.depth_astar import CameraView, astar_on_grids_px, depth_floor_grids, floor_seen_cells
 from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
@@ -118,7 +118,8 @@ class Planner:
         # A* replans on the strictest grid that still joins start and goal.
         if not collides(path_ned[:, :2], grids[0]):
             return Plan(path_px, time.perf_counter() - began, "diffusion", True, mask)
-        astar_px = astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view)
+        astar_px = astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view,
+                                     floor_seen_cells(depth_m, view, grids[0]))
         if astar_px is None:
             return Plan(path_px, time.perf_counter() - began, "diffusion", False, mask)
         return Plan(astar_px, time.perf_counter() - began, "astar", True, mask)

@@ -4,6 +4,9 @@ Cells are ``(row, col)``; ``True`` in the grid means occupied. Straight moves co
 moves √2, so the octile distance is an admissible, consistent heuristic and the result is a
 shortest 8-connected path. A diagonal move may not cut the corner of an occupied cell: the vehicle
 would clip it.
+
+An optional cost map (``extra_cost``) makes entering a cell cost ``step × (1 + extra_cost)``:
+the costs only add, so the octile heuristic stays admissible and the path is the cheapest one.
 """
 from __future__ import annotations
 
@@ -24,11 +27,13 @@ def octile_distance(a: tuple[int, int], b: tuple[int, int]) -> float:
 
 
 def astar(occupied: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int],
-          allowed: np.ndarray | None = None) -> np.ndarray | None:
+          allowed: np.ndarray | None = None, extra_cost: np.ndarray | None = None) -> np.ndarray | None:
     """The shortest 8-connected free path from ``start_rc`` to ``goal_rc`` (N×2 int rows/cols).
 
     ``allowed`` (same shape, optional) further restricts the search, e.g. to the floor the camera
-    sees. Returns ``None`` when the goal cannot be reached or either end is blocked.
+    sees. ``extra_cost`` (same shape, ≥ 0, optional) makes the path the cheapest rather than the
+    shortest (see the module's docstring). Returns ``None`` when the goal cannot be reached or
+    either end is blocked.
     """
     blocked = np.asarray(occupied, dtype=bool)
     if allowed is not None:
@@ -38,6 +43,7 @@ def astar(occupied: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, i
     for r, c in (start, goal):
         if not (0 <= r < rows and 0 <= c < cols) or blocked[r, c]:
             return None
+    step_factor = np.ones(blocked.shape) if extra_cost is None else 1.0 + np.asarray(extra_cost, dtype=float)
     g_cost = np.full(blocked.shape, np.inf)
     parent = np.full(blocked.shape + (2,), -1, dtype=np.int32)
     closed = np.zeros(blocked.shape, dtype=bool)
@@ -56,7 +62,7 @@ def astar(occupied: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, i
                 continue
             if dr and dc and (blocked[r + dr, c] or blocked[r, c + dc]):
                 continue  # no corner cutting
-            ng = g + step
+            ng = g + step * step_factor[nr, nc]
             if ng < g_cost[nr, nc]:
                 g_cost[nr, nc] = ng
                 parent[nr, nc] = (r, c)

@@ -13,7 +13,15 @@ a margin. Two grids, strictest first (``depth_floor_grids``):
    goal discs cleared; used when the first leaves no path (people standing closer together than
    two stand-offs, a goal beside a wall).
 
-Why (ours, measured on the test and validation splits with the shipped network): A* on the
+A* on either grid finds the cheapest path under a cost map (``path_cost_map``), not the shortest:
+a cell within EDGE_MARGIN_M of a blocked one costs up to EDGE_COST more per metre, and floor the
+depth does not show (behind things, or between the sparse far returns) UNSEEN_COST more. The
+shortest path hugs the edge of what the depth shows, and depth at 64×64 places that edge a cell
+or two off; the floor behind a seen face may hold the rest of the obstacle. Both costs only bend
+the path where there is room: no passage is closed. Measured (runtime configuration, shipped
+network): 90.0 % → 91.7 % success on the test split, 90.7 % → 92.7 % on 300 validation views.
+
+Why the grids (ours, measured on the test and validation splits with the shipped network): A* on the
 clearance-only grid fails about a third of the detour views, and its collisions fall in three
 groups: within a stand-off of another person (the ground truth keeps 1 m from people, the depth
 grid only the 0.3 m clearance), beside the goal, and behind the seen face of an obstacle. The
@@ -33,10 +41,10 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
+from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, world_to_pixel
 from planner.astar import astar
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
-from planner.project import pixels_to_floor_ned, seen_cells, standing_points_ned
+from planner.project import FLOOR_TOLERANCE_M, pixels_to_floor_ned, seen_cells, standing_points_ned
 
 GRID_MARGIN_M = 3.0
 PERSON_RADIUS_M = 0.25
@@ -50,6 +58,10 @@ LYING_EXTENT_M = 2.0
 LYING_TOP_M = 0.5
 # The goal person's depth points scatter this far around their feet (seen at 64×64, measured).
 GOAL_PERSON_REACH_M = 0.6
+# The cost map of the fallback's A* (ours, tuned on the validation views; see the docstring).
+EDGE_MARGIN_M = 0.3
+EDGE_COST = 2.0
+UNSEEN_COST = 1.0
 # Depth wider than this is subsampled (nearest) before it is put on the grid: 128 px across 87°
 # is 0.12 m at 10 m, about one cell, and a 640×480 frame would cost ~20× the time for nothing.
 GRID_DEPTH_WIDTH_PX = 128
@@ -168,10 +180,40 @@ def depth_floor_grids(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarra
             clearance_grid(points_ned, like, start_ne, goal_ne, clearance_m)]
 
 
+def floor_seen_cells(depth_m: np.ndarray, view: CameraView, like: FloorGrid) -> np.ndarray:
+    """The cells of ``like`` where the depth image shows the floor.
+
+    Far from the camera the floor's returns are sparser than the grid; a closing of two cells
+    joins them, so only floor that nothing in the depth reaches is left out.
+    """
+    depth_m = grid_depth(depth_m)
+    rows, cols = depth_m.shape
+    v, u = np.mgrid[0:rows, 0:cols]
+    uv_px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
+    depth = depth_m.ravel().astype(float)
+    valid = np.isfinite(depth) & (depth > 0)
+    points_ned = pixel_to_world(uv_px[valid], depth[valid], view.intrinsics.scaled(cols, rows), view.pose)
+    seen = seen_cells(points_ned[np.abs(points_ned[:, 2]) < FLOOR_TOLERANCE_M], like)
+    return seen | ndimage.binary_closing(seen, iterations=2)
+
+
+def path_cost_map(grid: FloorGrid, floor_seen: np.ndarray | None) -> np.ndarray:
+    """The extra cost per cell for A* on ``grid`` (see the module's docstring)."""
+    extra = np.zeros(grid.shape)
+    if grid.occupied.any():
+        clearance_m = ndimage.distance_transform_edt(~grid.occupied) * grid.resolution_m
+        extra += EDGE_COST * np.clip((EDGE_MARGIN_M - clearance_m) / EDGE_MARGIN_M, 0.0, 1.0)
+    if floor_seen is not None:
+        extra += UNSEEN_COST * ~floor_seen
+    return extra
+
+
 def astar_on_grid_px(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
-                     view: CameraView) -> np.ndarray | None:
-    """The A* floor path from start to goal on ``grid``, as pixels (N×2) of ``view``; None if unreachable."""
-    cells = astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]), tuple(grid.cells_of(goal_ne)[0]))
+                     view: CameraView, floor_seen: np.ndarray | None = None) -> np.ndarray | None:
+    """The cheapest A* floor path from start to goal on ``grid``, as pixels (N×2) of ``view``; None
+    if unreachable. ``floor_seen`` (``floor_seen_cells``) adds the cost of unseen floor."""
+    cells = astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]), tuple(grid.cells_of(goal_ne)[0]),
+                  extra_cost=path_cost_map(grid, floor_seen))
     if cells is None:
         return None
     path_ne = grid.centres_of(cells)
@@ -182,10 +224,10 @@ def astar_on_grid_px(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
 
 
 def astar_on_grids_px(grids: list[FloorGrid], start_ne: np.ndarray, goal_ne: np.ndarray,
-                      view: CameraView) -> np.ndarray | None:
+                      view: CameraView, floor_seen: np.ndarray | None = None) -> np.ndarray | None:
     """A* on the first of ``grids`` that joins start and goal, as pixels; None if none does."""
     for grid in grids:
-        path_px = astar_on_grid_px(grid, start_ne, goal_ne, view)
+        path_px = astar_on_grid_px(grid, start_ne, goal_ne, view, floor_seen)
         if path_px is not None:
             return path_px
     return None
@@ -198,4 +240,5 @@ def astar_on_depth_px(depth_m: np.ndarray, view: CameraView, start_px: np.ndarra
     if not np.isfinite(ends_ned).all():
         return None
     grids = depth_floor_grids(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], clearance_m, resolution_m)
-    return astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view)
+    return astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view,
+                             floor_seen_cells(depth_m, view, grids[0]))

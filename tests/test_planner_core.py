@@ -63,6 +63,19 @@ def test_astar_goes_around_a_wall_and_refuses_blocked_goals():
     assert octile_distance((0, 0), (3, 5)) == pytest.approx(2 + 3 * math.sqrt(2))
 
 
+def test_astar_with_a_cost_map_takes_the_cheapest_path_and_keeps_the_only_passage():
+    grid = np.zeros((11, 21), dtype=bool)
+    costly = np.zeros(grid.shape)
+    costly[3:8, 5:16] = 5.0  # a band across the straight line, with free floor round it
+    assert astar(grid, (5, 0), (5, 20))[:, 0].tolist() == [5] * 21  # no cost map: straight
+    around = astar(grid, (5, 0), (5, 20), extra_cost=costly)
+    assert not (costly[around[:, 0], around[:, 1]] > 0).any()  # round the band
+    grid[:, 10] = True
+    grid[5, 10] = False  # the only gap is inside the costly band: the path still takes it
+    through = astar(grid, (5, 0), (5, 20), extra_cost=costly)
+    assert through is not None and [5, 10] in through.tolist()
+
+
 def test_shortcut_makes_a_taut_path_that_stays_free():
     grid = np.zeros((30, 30), dtype=bool)
     grid[10:20, 12:15] = True

@@ -112,3 +112,28 @@ def test_planner_replans_round_a_person_but_keeps_a_plan_beside_an_obstacle():
     assert np.linalg.norm(floor_ne - near_edge, axis=1).min() > 1.0
     beside_wall = planner.plan(rgb, START_PX, GOAL_PX, _depth(panels=(WIDE_PANEL,)), VIEW)
     assert beside_wall.source == "diffusion" and beside_wall.collision_free is True
+
+
+def test_fallback_keeps_off_the_edge_and_prefers_floor_the_depth_shows():
+    from planner.astar import astar
+    from planner.depth_astar import EDGE_MARGIN_M, astar_on_grid_px, floor_seen_cells, path_cost_map
+
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    goal_ne = np.array([7.0, 0.0])
+    depth = _depth(True)
+    grid = depth_floor_grids(depth, VIEW, start_ne, goal_ne, 0.3, 0.1)[1]
+    seen = floor_seen_cells(depth, VIEW, grid)
+    in_front, behind, beside = grid.cells_of(np.array([[2.0, 0.0], [5.0, 0.0], [4.0, 2.5]]))
+    assert seen[tuple(in_front)] and not seen[tuple(behind)] and seen[tuple(beside)]
+    cost = path_cost_map(grid, seen)
+    assert cost[tuple(in_front)] == 0.0 and cost[tuple(behind)] > 0.0
+
+    def wall_gap_m(floor_ne):  # how far the path passes beside the wall's end
+        near = np.abs(floor_ne[:, 0] - WALL_NORTH_M) < 0.2
+        return float(np.abs(floor_ne[near, 1]).min() - WALL_HALF_WIDTH_M)
+
+    cheapest_px = astar_on_grid_px(grid, start_ne, goal_ne, VIEW, seen)
+    cheapest_ne = pixels_to_floor_ned(cheapest_px, INTRINSICS, POSE)[:, :2]
+    shortest_ne = grid.centres_of(astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]),
+                                        tuple(grid.cells_of(goal_ne)[0])))
+    assert wall_gap_m(cheapest_ne) >= wall_gap_m(shortest_ne) + EDGE_MARGIN_M / 2
