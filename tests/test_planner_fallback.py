@@ -82,6 +82,7 @@ def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
 # stand-off people keep, outside the vehicle's clearance.
 PERSON_PANEL = (4.0, 0.7, 1.1, 1.7)
 WIDE_PANEL = (4.0, 0.7, 3.7, 1.7)  # as close, but 3 m wide: an obstacle, not a person
+LOW_PANEL = (4.0, 0.7, 1.1, 0.9)  # person-wide but 0.9 m tall: a box or a post
 
 
 def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
@@ -92,6 +93,8 @@ def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
     assert person.blocked_at(beside).all()
     wide = depth_floor_grids(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
     assert not wide.blocked_at(beside).any() and wide.blocked_at(np.array([[4.0, 0.5]]))[0]
+    low = depth_floor_grids(_depth(panels=(LOW_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
+    assert not low.blocked_at(beside).any() and low.blocked_at(np.array([[4.0, 0.5]]))[0]
 
 
 def test_goal_person_is_not_an_obstacle_on_the_person_aware_grid():
