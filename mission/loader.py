@@ -82,6 +82,15 @@ class _Section:
             raise self.error(key, f"must be one of {', '.join(choices)}, not {value!r}")
         return value
 
+    def path_text(self, key: str) -> Path | None:
+        """A file path given relative to the mission file, resolved; None where the key is absent."""
+        text = self.text(key)
+        if text is None:
+            return None
+        if "\x00" in text:  # the OS cannot name such a file; say so rather than fail in pathlib
+            raise self.error(key, "a file path may not contain a NUL character")
+        return (Path(self.file).parent / text).resolve()
+
     def section(self, key: str) -> "_Section":
         value = self.raw(key, None)
         if value is None:
@@ -107,7 +116,7 @@ def load_mission(path: str | Path, *, load_world: Callable[[Path], Any] | None =
     data = load_yaml(path)
     top = _Section(data, file, "", 1)
     name = top.text("name", required=True)
-    world_path, world = _world(top, path, load_world)
+    world_path, world = _world(top, load_world)
     sites_ne = _sites(top, world)
     vehicle_section = top.section("vehicle")
     vehicle = _vehicle(vehicle_section)
@@ -116,7 +125,7 @@ def load_mission(path: str | Path, *, load_world: Callable[[Path], Any] | None =
         raise vehicle_section.error("speed_mps", f"{vehicle.speed_mps:g} is above safety.max_speed_mps "
                                                  f"{safety.max_speed_mps:g}")
     planner = _planner(top.section("planner"))
-    perception = _perception(top.section("perception"), path)
+    perception = _perception(top.section("perception"))
     steps = _steps(top, vehicle, safety, sites_ne)
     faults = _faults(top)
     top.finish()
@@ -134,11 +143,10 @@ def _faults(top: _Section) -> Any:
     return faults
 
 
-def _world(top: _Section, mission_path: Path, load_world: Callable[[Path], Any] | None) -> tuple[Path | None, Any]:
-    world_text = top.text("world")
-    if world_text is None:
+def _world(top: _Section, load_world: Callable[[Path], Any] | None) -> tuple[Path | None, Any]:
+    world_path = top.path_text("world")
+    if world_path is None:
         return None, None
-    world_path = (mission_path.parent / world_text).resolve()
     if not world_path.is_file():
         raise top.error("world", f"no world file at {world_path}")
     if load_world is None:
@@ -178,10 +186,9 @@ def _signing_key_file(section: _Section) -> Path | None:
     """``vehicle.signing_key_file``, relative to the mission file; checked now, read at connect time."""
     from common.signing import load_signing_key
 
-    text = section.text("signing_key_file")
-    if text is None:
+    path = section.path_text("signing_key_file")
+    if path is None:
         return None
-    path = (Path(section.file).parent / text).resolve()
     try:
         load_signing_key(path)
     except InputError as error:
@@ -233,7 +240,7 @@ def _planner(section: _Section) -> PlannerConfig:
                                     or not 1 <= steps_value <= 1000):
         raise section.error("sampling_steps", f"must be a whole number from 1 to 1000, not {_describe(steps_value)}")
     config = PlannerConfig(
-        kind=section.text("kind", "astar", choices=PLANNERS),
+        kind=section.text("kind", "diffusion", choices=PLANNERS),
         replan_period_s=section.number("replan_period_s", 2.0, positive=True, maximum=60.0),
         replan_goal_moved_m=section.number("replan_goal_moved_m", 0.3, positive=True, maximum=10.0),
         sampling_steps=steps_value,
@@ -242,12 +249,10 @@ def _planner(section: _Section) -> PlannerConfig:
     return config
 
 
-def _perception(section: _Section, mission_path: Path) -> PerceptionConfig:
-    detector = section.text("detector", "oracle", choices=DETECTORS)
-    weights_text = section.text("weights")
-    weights = None
-    if weights_text is not None:
-        weights = (mission_path.parent / weights_text).resolve()
+def _perception(section: _Section) -> PerceptionConfig:
+    detector = section.text("detector", "yolo", choices=DETECTORS)
+    weights = section.path_text("weights")
+    if weights is not None:
         if not weights.is_file():
             raise section.error("weights", f"no weights file at {weights}")
     config = PerceptionConfig(

@@ -51,7 +51,7 @@ class SafetyConfig:
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    kind: str = "astar"          # "diffusion" | "astar"
+    kind: str = "diffusion"      # "diffusion" | "astar"
     replan_period_s: float = 2.0
     replan_goal_moved_m: float = 0.3
     sampling_steps: int | None = None
@@ -59,7 +59,7 @@ class PlannerConfig:
 
 @dataclass(frozen=True)
 class PerceptionConfig:
-    detector: str = "oracle"     # "oracle" | "yolo"
+    detector: str = "yolo"       # "yolo" | "oracle"
     confidence_min: float = 0.4
     weights: Path | None = None
     coast_s: float = 8.0         # how long a lost target is flown to on its predicted goal

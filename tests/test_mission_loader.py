@@ -46,7 +46,7 @@ def test_good_mission_loads_with_defaults_and_lines(tmp_path):
     approach = mission.steps[3]
     assert approach.near == "hospital" and approach.standoff_m == 1.0 and approach.line == 15
     assert mission.steps[5].via_ne == ((10.0, 0.0),)
-    assert mission.planner.kind == "astar" and mission.perception.detector == "oracle"
+    assert mission.planner.kind == "diffusion" and mission.perception.detector == "yolo"
     assert mission.safety.geofence.ceiling_m == 4
 
 
@@ -76,6 +76,7 @@ BAD = {
     "flying before take-off": (GOOD.replace("  - takeoff\n", ""), 12, "steps[0]"),
     "negative timeout": (GOOD.replace("timeout_s: 30", "timeout_s: -5"), 14, "steps[2].find.timeout_s"),
     "geofence inverted": (GOOD.replace("north_max_m: 20", "north_max_m: -5"), 7, "safety.geofence.north_max_m"),
+    "NUL in a file path": (GOOD.replace("name: handover\n", 'name: handover\nworld: "hall\\0.yaml"\n'), 2, "world"),
     "duplicate key": (GOOD.replace("  speed_mps: 0.3\n", "  speed_mps: 0.3\n  speed_mps: 0.4\n"), 5, None),
     "stand-off inside the safety stand-off": (GOOD.replace("approach: {target: doctor}",
                                                            "approach: {target: doctor, standoff_m: 0.5}"), 15,
