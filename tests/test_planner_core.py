@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from planner.astar import astar, octile_distance, path_length, segment_is_free, shortcut
+from planner.astar import astar, path_length, segment_is_free, shortcut
 from planner.masks import gaussian_blob, mask_x0, trajectory_mask, to_diffusion
 from planner.model import ConditionalUNet, UNetConfig, parameter_bytes
 from planner.path_from_mask import path_from_mask
@@ -60,7 +60,6 @@ def test_astar_goes_around_a_wall_and_refuses_blocked_goals():
     assert cells[0].tolist() == [9, 0] and cells[-1].tolist() == [9, 9]
     assert cells[:, 0].min() == 0  # over the top of the wall
     assert astar(grid, (9, 0), (5, 5)) is None
-    assert octile_distance((0, 0), (3, 5)) == pytest.approx(2 + 3 * math.sqrt(2))
 
 
 def test_astar_with_a_cost_map_takes_the_cheapest_path_and_keeps_the_only_passage():
