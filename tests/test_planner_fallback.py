@@ -13,11 +13,11 @@ VIEW = CameraView(INTRINSICS, POSE)
 WALL_NORTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M = 4.0, 1.0, 2.5
 
 
-def _depth(with_wall: bool = False, panels: tuple = ()) -> np.ndarray:
-    """Analytic z-depth of the floor and of upright panels facing the camera.
+def _depth(with_wall: bool = False, panels: tuple = (), ceiling_m: float | None = None) -> np.ndarray:
+    """Analytic z-depth of the floor, of upright panels facing the camera and of a ceiling.
 
     A panel is (north_m, east_min_m, east_max_m, height_m); ``with_wall`` adds the wall across the
-    straight line.
+    straight line; ``ceiling_m`` a ceiling that high above the floor.
     """
     if with_wall:
         panels = panels + ((WALL_NORTH_M, -WALL_HALF_WIDTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M),)
@@ -27,6 +27,8 @@ def _depth(with_wall: bool = False, panels: tuple = ()) -> np.ndarray:
     origin = POSE.position_ned
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = np.where(rays[:, 2] > 0, -origin[2] / rays[:, 2], np.inf)
+        if ceiling_m is not None:
+            depth = np.where(rays[:, 2] < 0, (-ceiling_m - origin[2]) / rays[:, 2], depth)
         for north_m, east_min_m, east_max_m, height_m in panels:
             t_panel = (north_m - origin[0]) / rays[:, 0]
             hit = origin + rays * t_panel[:, None]
@@ -83,6 +85,16 @@ def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
 PERSON_PANEL = (4.0, 0.7, 1.1, 1.7)
 WIDE_PANEL = (4.0, 0.7, 3.7, 1.7)  # as close, but 3 m wide: an obstacle, not a person
 LOW_PANEL = (4.0, 0.7, 1.1, 0.9)  # person-wide but 0.9 m tall: a box or a post
+
+
+def test_the_ceiling_is_no_obstacle_but_a_wall_under_it_is():
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    goal_ne = np.array([7.0, 0.0])
+    ceiling = _depth(ceiling_m=3.0)
+    assert (ceiling != _depth()).sum() > 1000  # the view does show the ceiling
+    assert not any(g.occupied.any() for g in depth_floor_grids(ceiling, VIEW, start_ne, goal_ne, 0.3, 0.1))
+    walled = depth_floor_grids(_depth(True, ceiling_m=3.0), VIEW, start_ne, goal_ne, 0.3, 0.1)[1]
+    assert walled.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
 
 
 def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
