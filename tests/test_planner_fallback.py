@@ -13,7 +13,7 @@ VIEW = CameraView(INTRINSICS, POSE)
 WALL_NORTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M = 4.0, 1.0, 2.5
 
 
-def _depth(with_wall: bool = False, panels: tuple = (), ceiling_m: float | None = None) -> np.ndarray:
+def _depth(with_wall: bool = False, panels: tuple = (), ceiling_m: float | None = None, pose=POSE) -> np.ndarray:
     """Analytic z-depth of the floor, of upright panels facing the camera and of a ceiling.
 
     A panel is (north_m, east_min_m, east_max_m, height_m); ``with_wall`` adds the wall across the
@@ -23,8 +23,8 @@ def _depth(with_wall: bool = False, panels: tuple = (), ceiling_m: float | None 
         panels = panels + ((WALL_NORTH_M, -WALL_HALF_WIDTH_M, WALL_HALF_WIDTH_M, WALL_HEIGHT_M),)
     v, u = np.mgrid[0:INTRINSICS.height, 0:INTRINSICS.width]
     rays_cam = INTRINSICS.rays_cam(np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1))
-    rays = rays_cam @ POSE.world_from_camera.T
-    origin = POSE.position_ned
+    rays = rays_cam @ pose.world_from_camera.T
+    origin = pose.position_ned
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = np.where(rays[:, 2] > 0, -origin[2] / rays[:, 2], np.inf)
         if ceiling_m is not None:
@@ -88,12 +88,15 @@ LOW_PANEL = (4.0, 0.7, 1.1, 0.9)  # person-wide but 0.9 m tall: a box or a post
 
 
 def test_the_ceiling_is_no_obstacle_but_a_wall_under_it_is():
-    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    # Pitched down only 10°, so the upper rows see the ceiling 0.5 m above the camera within the grid.
+    pose = camera_pose_from_vehicle(np.array([0.0, 0.0, -2.0]), 0.0, 0.0, 0.0, CameraMount(pitch_down_rad=np.radians(10)))
+    view = CameraView(INTRINSICS, pose)
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, pose)[0, :2]
     goal_ne = np.array([7.0, 0.0])
-    ceiling = _depth(ceiling_m=3.0)
-    assert (ceiling != _depth()).sum() > 1000  # the view does show the ceiling
-    assert not any(g.occupied.any() for g in depth_floor_grids(ceiling, VIEW, start_ne, goal_ne, 0.3, 0.1))
-    walled = depth_floor_grids(_depth(True, ceiling_m=3.0), VIEW, start_ne, goal_ne, 0.3, 0.1)[1]
+    ceiling = _depth(ceiling_m=2.5, pose=pose)
+    assert (ceiling != _depth(pose=pose)).sum() > 1000  # the view does show the ceiling
+    assert not any(g.occupied.any() for g in depth_floor_grids(ceiling, view, start_ne, goal_ne, 0.3, 0.1))
+    walled = depth_floor_grids(_depth(True, ceiling_m=2.5, pose=pose), view, start_ne, goal_ne, 0.3, 0.1)[1]
     assert walled.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
 
 
