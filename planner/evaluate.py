@@ -162,12 +162,13 @@ def run_drawn(samples: dict[str, np.ndarray], indices: list[int],
 
 def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: tuple[int, ...] = (4,),
              ddpm_subset: int = 50, limit: int | None = None, threads: int = 2, seed: int = 0,
-             progress: Callable[[str], None] = lambda _: None) -> dict:
+             progress: Callable[[str], None] = lambda _: None, split: str = "test") -> dict:
     """All metrics as a JSON-ready dict; the default sampler (DDIM-2) if asked for, else the first of
-    ``ddim_steps``, also runs with the fallback and is compared with DDPM."""
+    ``ddim_steps``, also runs with the fallback and is compared with DDPM. ``split`` 'val' checks
+    on the validation views that a change did not only fit the test split."""
     cv2.setNumThreads(threads)  # the ONNX network runs on OpenCV dnn's thread pool
     load_before = os.getloadavg()  # the times below are only as good as the machine was quiet
-    samples = load_split(Path(data_dir), "test", limit)
+    samples = load_split(Path(data_dir), split, limit)
     indices = list(range(len(samples["start_px"])))
     intrinsics = planner_intrinsics()
     methods: dict[str, dict] = {}
@@ -206,7 +207,7 @@ def evaluate(data_dir: Path, weights_pt: Path = DEFAULT_WEIGHTS_PT, ddim_steps: 
     return {"date": time.strftime("%Y-%m-%d"), "machine": f"{platform.machine()}, {threads} CPU threads",
             "load_average_before": [round(x, 2) for x in load_before],
             "load_average_after": [round(x, 2) for x in os.getloadavg()],
-            "test_samples": len(indices), "ddim_steps": list(ddim_steps), "weights": str(weights_pt),
+            "split": split, "samples_scored": len(indices), "ddim_steps": list(ddim_steps), "weights": str(weights_pt),
             "methods": methods}
 
 

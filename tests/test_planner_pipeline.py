@@ -2,6 +2,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -93,7 +94,7 @@ def test_evaluate_json_reports_every_metric(tiny_run, tiny_data):
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
-    assert report["test_samples"] == 4
+    assert report["samples_scored"] == 4 and report["split"] == "test"
     assert {"diffusion_ddim2", "diffusion_ddim2_with_fallback", "diffusion_ddpm10", "all_zeros", "straight_line",
             "astar_on_depth"} <= set(report["methods"])
     for metrics in report["methods"].values():
@@ -101,6 +102,15 @@ def test_evaluate_json_reports_every_metric(tiny_run, tiny_data):
                 "length_ratio_mean", "latency_ms_mean"} <= set(metrics)
     assert report["methods"]["all_zeros"]["trajectory_iou"] == 0.0
     assert report["methods"]["diffusion_ddim2"]["start_error_px"] < 1.0  # inpainted
+
+
+def test_evaluate_scores_the_validation_views_when_asked(tiny_run, tiny_data):
+    from planner.evaluate import evaluate
+
+    report = evaluate(tiny_data, Path(tiny_run.run_dir) / "unet_ema.pt", ddim_steps=(2,), ddpm_subset=1, limit=3,
+                      threads=1, split="val")
+    assert report["split"] == "val" and report["samples_scored"] == 3
+    assert report["methods"]["diffusion_ddim2_with_fallback"]["samples"] == 3
 
 
 def test_bad_data_folder_is_one_line_exit_2(tmp_path):

@@ -16,6 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--steps", default="2", help="DDIM steps of the fast sampler; a comma list compares several")
     parser.add_argument("--ddpm-subset", type=int, default=50, help="test samples to run full DDPM on")
     parser.add_argument("--limit", type=int, help="use only the first N test samples")
+    parser.add_argument("--split", choices=("test", "val"), default="test",
+                        help="the views to score: the test split, or the validation views")
     parser.add_argument("--threads", type=int, default=2, help="threads of OpenCV's dnn for the network")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     parser.add_argument("--markdown", action="store_true", help="print the report as a Markdown table")
@@ -33,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if min(steps) < 1:
         raise InputError("step counts must be at least 1", field="--steps")
     report = evaluate(args.data, args.weights or DEFAULT_WEIGHTS_PT, ddim_steps=steps,
-                      ddpm_subset=args.ddpm_subset, limit=args.limit, threads=args.threads,
+                      ddpm_subset=args.ddpm_subset, limit=args.limit, threads=args.threads, split=args.split,
                       progress=lambda line: print(line, file=sys.stderr))
     if args.json:
         print(json.dumps(report, indent=2))
