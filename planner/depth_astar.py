@@ -28,10 +28,9 @@ grid only the 0.3 m clearance), beside the goal, and behind the seen face of an 
 person-aware grid removes part of the first group: the runtime configuration (diffusion, this
 check, this fallback) went from 88.0 % to 89.7 % success on the test split and from 89.3 % to
 90.3 % on 300 validation views. Giving obstacles a depth behind their seen face, or taking the
-floor outside the view or behind obstacles as blocked, lost more plans than it saved. Even the
-best of ~30 such grid variants per view, chosen by the ground truth, reaches only 94 %: what the
-depth does not show (the far side of things, people hidden from view) caps any depth-only
-fallback there.
+floor outside the view or behind obstacles as blocked, lost more plans than it saved. What the
+depth does not show (the far side of things, people hidden from view) is most of what still
+fails: see docs/BENCHMARKS.md, Planner.
 """
 from __future__ import annotations
 
