@@ -46,3 +46,11 @@ def test_a_new_run_starts_from_an_earlier_runs_checkpoint(tmp_path):
     assert provenance["settings"]["init_weights"] == str(first_best)
     assert main(["train-detector", *common, "--run-dir", str(tmp_path / "third"),
                  "--init-weights", str(tmp_path / "missing.pt")]) == 2
+    # A finished run exported afterwards: the provenance keeps the settings it was trained with.
+    later = tmp_path / "first.onnx"
+    assert main(["train-detector", "--data", str(tmp_path / "data"), "--run-dir", str(tmp_path / "first"),
+                 "--export-only", "--export", str(later)]) == 0
+    settings = json.loads(later.with_suffix(".json").read_text())["settings"]
+    assert settings["imgsz"] == 64 and settings["epochs"] == 1 and settings["init_weights"] is None
+    assert main(["train-detector", "--data", str(tmp_path / "data"), "--run-dir", str(tmp_path / "first"),
+                 "--export-only"]) == 2

@@ -12,6 +12,10 @@ import logging
 import shlex
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from perception.training.ultralytics_yolo import TrainSettings
 
 NAME = "train-detector"
 HELP = ("render person frames from random worlds and train YOLO11n on them (offline, from the "
@@ -43,6 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--render-only", action="store_true", help="write the dataset and stop")
     parser.add_argument("--export", type=Path,
                         help="write the best checkpoint as ONNX here, with a provenance .json beside it")
+    parser.add_argument("--export-only", action="store_true",
+                        help="export RUN_DIR's best checkpoint (needs --export) without rendering or training")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("must be a multiple of 32 (the network's largest stride)", field="--imgsz")
     if not 0.0 < args.fraction <= 1.0:
         raise InputError("must be in (0, 1]", field="--fraction")
+    if args.export_only:
+        return _export_only(args)
     if args.resume and args.init_weights is not None:
         raise InputError("--resume continues a run, --init-weights starts one: give one of them",
                          field="--init-weights")
@@ -62,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
     if args.render_only:
         return 0
 
-    from perception.training.provenance import write_provenance
-    from perception.training.ultralytics_yolo import TrainSettings, export_onnx, require_ultralytics, train
+    from perception.training.ultralytics_yolo import TrainSettings, require_ultralytics, train
 
     require_ultralytics()
     settings = TrainSettings(data_yaml=data_yaml, run_dir=args.run_dir, epochs=args.epochs, imgsz=args.imgsz,
@@ -72,11 +79,31 @@ def run(args: argparse.Namespace) -> int:
                              init_weights=args.init_weights)
     best = train(settings, resume=args.resume)
     if args.export is not None:
-        onnx_path = export_onnx(best, args.export, args.imgsz)
-        command = "humandiffusion " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-        provenance = write_provenance(onnx_path, settings, command)
-        print(f"exported {onnx_path} ({onnx_path.stat().st_size / 1e6:.1f} MB), provenance {provenance}")
+        _export(best, args.export, settings)
     return 0
+
+
+def _export_only(args: argparse.Namespace) -> int:
+    """Export a finished run, with the settings it was trained with."""
+    from common.errors import InputError
+    from perception.training.ultralytics_yolo import best_checkpoint, require_ultralytics, settings_of_run
+
+    if args.export is None:
+        raise InputError("--export-only needs --export PATH", field="--export-only")
+    require_ultralytics()
+    settings = settings_of_run(args.run_dir)
+    _export(best_checkpoint(args.run_dir), args.export, settings)
+    return 0
+
+
+def _export(best: Path, onnx_out: Path, settings: "TrainSettings") -> None:
+    from perception.training.provenance import write_provenance
+    from perception.training.ultralytics_yolo import export_onnx
+
+    onnx_path = export_onnx(best, onnx_out, settings.imgsz)
+    command = "humandiffusion " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    provenance = write_provenance(onnx_path, settings, command)
+    print(f"exported {onnx_path} ({onnx_path.stat().st_size / 1e6:.1f} MB), provenance {provenance}")
 
 
 def _dataset(args: argparse.Namespace) -> Path:

@@ -42,6 +42,24 @@ class TrainSettings:
     init_weights: Path | None = None
 
 
+def settings_of_run(run_dir: Path) -> TrainSettings:
+    """The settings a run in ``run_dir`` was trained with, read back from ultralytics' own
+    ``train/args.yaml`` (the torch thread count is not recorded there: the default stands)."""
+    import yaml
+
+    args_yaml = run_dir / "train" / "args.yaml"
+    if not args_yaml.is_file():
+        raise InputError("no training run here", file=args_yaml)
+    args = yaml.safe_load(args_yaml.read_text())
+    pretrained = args.get("pretrained")
+    return TrainSettings(
+        data_yaml=Path(args["data"]), run_dir=run_dir, epochs=int(args["epochs"]), imgsz=int(args["imgsz"]),
+        batch=int(args["batch"]), seed=int(args["seed"]), close_mosaic=int(args["close_mosaic"]),
+        warmup_epochs=float(args["warmup_epochs"]), cache_images=bool(args.get("cache")),
+        time_hours=args.get("time"), fraction=float(args["fraction"]),
+        init_weights=Path(pretrained) if isinstance(pretrained, str) else None)
+
+
 def require_ultralytics() -> None:
     """Fail with one line, not an ImportError, where the training extra is not installed."""
     if importlib.util.find_spec("ultralytics") is None:
