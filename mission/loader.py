@@ -257,7 +257,7 @@ def _perception(section: _Section) -> PerceptionConfig:
             raise section.error("weights", f"no weights file at {weights}")
     config = PerceptionConfig(
         detector=detector,
-        confidence_min=section.number("confidence_min", 0.4, minimum=0.0, maximum=1.0),
+        confidence_min=section.number("confidence_min", 0.3, minimum=0.0, maximum=1.0),
         weights=weights,
         coast_s=section.number("coast_s", 8.0, minimum=0.0, maximum=120.0),
         match_radius_m=section.number("match_radius_m", 4.0, positive=True, maximum=100.0),

@@ -15,7 +15,7 @@ planner:
   replan_period_s: 2.0
 perception:
   detector: yolo        # the shipped person detector, perception/weights/yolo11n_person.onnx
-  confidence_min: 0.5
+  confidence_min: 0.3
   coast_s: 8.0
 steps:
   - takeoff

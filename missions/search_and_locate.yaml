@@ -13,7 +13,7 @@ planner:
   replan_period_s: 2.0
 perception:
   detector: yolo        # the shipped person detector, perception/weights/yolo11n_person.onnx
-  confidence_min: 0.5
+  confidence_min: 0.3
   coast_s: 12.0          # the bush hides the victim for about 8 s
   match_radius_m: 12.0   # the victim may be anywhere in the yard beyond the search area
 steps:

@@ -100,6 +100,19 @@ def test_evaluate_detector_json_report_on_a_tiny_set(tmp_path, capsys):
     assert sum(b["people"] for b in report["recall_by_distance_m"]) == report["people_labelled"]
     timing = report["latency_ms"]["320"]
     assert timing["frames"] == 2 and timing["median_wall_ms"] > 0
+    assert report["split"] == "test" and report["conf_threshold"] == 0.3  # the missions' default
+
+
+def test_evaluate_detector_scores_validation_worlds_when_asked(tmp_path, capsys):
+    model = save_red_box_yolo_graph(tmp_path / "red.onnx", 320)
+    common = ["evaluate-detector", "--weights", str(model), "--frames", "2", "--frame-size", "160x120",
+              "--latency-sizes", "320", "--latency-frames", "1", "--json"]
+    assert main([*common, "--split", "val"]) == 0
+    val = json.loads(capsys.readouterr().out)
+    assert main(common) == 0
+    test = json.loads(capsys.readouterr().out)
+    assert val["split"] == "val" and test["split"] == "test"
+    assert val["people_labelled"] != test["people_labelled"] or val["detections"] != test["detections"]
 
 
 def test_evaluate_detector_missing_model_is_one_line(tmp_path, capsys):

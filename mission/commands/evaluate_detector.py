@@ -20,7 +20,7 @@ NAME = "evaluate-detector"
 HELP = "precision, recall, mAP50, goal-centre error and latency of a YOLO ONNX detector on held-out rendered frames"
 
 # The confidence a mission keeps detections from (perception.confidence_min's default).
-_MISSION_CONFIDENCE_MIN = 0.4
+_MISSION_CONFIDENCE_MIN = 0.3
 _AP_CONFIDENCE_FLOOR = 0.001  # detections scored for AP50 go down to here, as ultralytics' val
 
 
@@ -28,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--weights", type=Path, help="YOLO ONNX model (default: the shipped person detector)")
     parser.add_argument("--frames", type=int, default=500, help="held-out frames to render and score")
     parser.add_argument("--seed", type=int, default=0, help="seed of the held-out worlds")
+    parser.add_argument("--split", choices=("test", "val"), default="test",
+                        help="the held-out test worlds, or the validation worlds (to choose --conf on)")
     parser.add_argument("--frame-size", default="640x480", help="rendered WIDTHxHEIGHT (default 640x480)")
     parser.add_argument("--input-size", type=int, help="network input for the quality figures (default: the model's)")
     parser.add_argument("--conf", type=float, default=_MISSION_CONFIDENCE_MIN,
@@ -61,13 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
     tally = DetectionTally(conf_threshold=args.conf)
     frames_rgb = []
-    for item in split_frames("test", args.frames, seed=args.seed, width=width, height=height):
+    for item in split_frames(args.split, args.frames, seed=args.seed, width=width, height=height):
         people = item.frame.people
         tally.add_frame(detector.detect(item.frame.rgb), people, [labelled(p) for p in people])
         if len(frames_rgb) < args.latency_frames:
             frames_rgb.append(item.frame.rgb)
     report = {
-        "weights": str(weights), "split": "test", "seed": args.seed, "frame_size": [width, height],
+        "weights": str(weights), "split": args.split, "seed": args.seed, "frame_size": [width, height],
         "input_size": detector.input_size, **tally.report(),
         "latency_ms": {str(size): time_detector(d.detect, frames_rgb) for size, d in timed.items()},
         "machine": {"cpus": _cpu_count(), "cv2": cv2.__version__, "cv2_threads": cv2.getNumThreads(),
