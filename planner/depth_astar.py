@@ -40,10 +40,11 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, world_to_pixel
+from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
 from planner.astar import astar
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
-from planner.project import FLOOR_TOLERANCE_M, pixels_to_floor_ned, seen_cells, standing_points_ned
+from planner.project import (FLOOR_TOLERANCE_M, depth_points_ned, pixels_to_floor_ned, seen_cells,
+                             standing_points_ned)
 
 GRID_MARGIN_M = 3.0
 PERSON_RADIUS_M = 0.25
@@ -205,13 +206,7 @@ def floor_seen_cells(depth_m: np.ndarray, view: CameraView, like: FloorGrid) -> 
     Far from the camera the floor's returns are sparser than the grid; a closing of two cells
     joins them, so only floor that nothing in the depth reaches is left out.
     """
-    depth_m = grid_depth(depth_m)
-    rows, cols = depth_m.shape
-    v, u = np.mgrid[0:rows, 0:cols]
-    uv_px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
-    depth = depth_m.ravel().astype(float)
-    valid = np.isfinite(depth) & (depth > 0)
-    points_ned = pixel_to_world(uv_px[valid], depth[valid], view.intrinsics.scaled(cols, rows), view.pose)
+    points_ned = depth_points_ned(grid_depth(depth_m), view.intrinsics, view.pose)
     seen = seen_cells(points_ned[np.abs(points_ned[:, 2]) < FLOOR_TOLERANCE_M], like)
     return seen | ndimage.binary_closing(seen, iterations=2)
 

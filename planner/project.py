@@ -62,16 +62,20 @@ def collides(path_ne: np.ndarray, grid: FloorGrid, step_m: float = COLLISION_STE
     return bool(grid.blocked_at(densify(path_ne, step_m)).any())
 
 
-def standing_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
-                        min_height_m: float = FLOOR_TOLERANCE_M, floor_down_m: float = 0.0) -> np.ndarray:
-    """The points (N×3 NED) the depth image shows standing more than ``min_height_m`` above the floor."""
+def depth_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
+    """Every point (N×3 NED) the depth image measures; ``intrinsics`` at any image size."""
     rows, cols = depth_m.shape
-    depth_intrinsics = intrinsics.scaled(cols, rows)
     v, u = np.mgrid[0:rows, 0:cols]
     uv_px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
     depth = depth_m.ravel().astype(float)
     valid = np.isfinite(depth) & (depth > 0)
-    points_ned = pixel_to_world(uv_px[valid], depth[valid], depth_intrinsics, pose)
+    return pixel_to_world(uv_px[valid], depth[valid], intrinsics.scaled(cols, rows), pose)
+
+
+def standing_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
+                        min_height_m: float = FLOOR_TOLERANCE_M, floor_down_m: float = 0.0) -> np.ndarray:
+    """The points (N×3 NED) the depth image shows standing more than ``min_height_m`` above the floor."""
+    points_ned = depth_points_ned(depth_m, intrinsics, pose)
     return points_ned[(floor_down_m - points_ned[:, 2]) > min_height_m]
 
 
