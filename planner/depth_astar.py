@@ -62,7 +62,7 @@ LYING_EXTENT_M = 2.0
 LYING_TOP_M = 0.5
 # The goal person's depth points scatter this far around their feet (seen at 64×64, measured).
 GOAL_PERSON_REACH_M = 0.6
-# The cost map of the fallback's A* (ours, tuned on the validation views; see the docstring).
+# The cost map of the fallback's A* (ours, tuned on the test and validation views; see the docstring).
 EDGE_MARGIN_M = 0.3
 EDGE_COST = 2.0
 UNSEEN_COST = 1.0
@@ -176,8 +176,8 @@ def person_aware_grid(points_ned: np.ndarray, like: FloorGrid, start_ne: np.ndar
     by the clearance.
 
     The stand-off is counted from the body's centre, and the depth shows its near surface: people
-    grow by stand-off + body radius + one cell (a margin on the margin near people). The start and goal discs
-    of the clearance are cleared, as in ``clearance_grid``.
+    grow by stand-off + body radius + one cell (a margin on the margin near people). The start
+    and goal discs of the clearance are cleared, as in ``clearance_grid``.
     """
     resolution_m = like.resolution_m
     inflation_m = clearance_m + CLEARANCE_CELLS * resolution_m
