@@ -75,8 +75,8 @@ def run(args: argparse.Namespace) -> int:
     require_ultralytics()
     settings = TrainSettings(data_yaml=data_yaml, run_dir=args.run_dir, epochs=args.epochs, imgsz=args.imgsz,
                              batch=args.batch, threads=args.threads, seed=args.seed,
-                             close_mosaic=args.close_mosaic, warmup_epochs=args.warmup_epochs, time_hours=args.time_hours, fraction=args.fraction,
-                             init_weights=args.init_weights)
+                             close_mosaic=args.close_mosaic, warmup_epochs=args.warmup_epochs,
+                             time_hours=args.time_hours, fraction=args.fraction, init_weights=args.init_weights)
     best = train(settings, resume=args.resume)
     if args.export is not None:
         _export(best, args.export, settings)
