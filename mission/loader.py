@@ -239,10 +239,12 @@ def _planner(section: _Section) -> PlannerConfig:
     if steps_value is not None and (isinstance(steps_value, bool) or not isinstance(steps_value, int)
                                     or not 1 <= steps_value <= 1000):
         raise section.error("sampling_steps", f"must be a whole number from 1 to 1000, not {_describe(steps_value)}")
-    config = PlannerConfig(
-        kind=section.text("kind", "diffusion", choices=PLANNERS),
-        replan_period_s=section.number("replan_period_s", 2.0, positive=True, maximum=60.0),
-        replan_goal_moved_m=section.number("replan_goal_moved_m", 0.3, positive=True, maximum=10.0),
+    config = PlannerConfig(  # the defaults are PlannerConfig's own
+        kind=section.text("kind", PlannerConfig.kind, choices=PLANNERS),
+        replan_period_s=section.number("replan_period_s", PlannerConfig.replan_period_s, positive=True,
+                                       maximum=60.0),
+        replan_goal_moved_m=section.number("replan_goal_moved_m", PlannerConfig.replan_goal_moved_m,
+                                           positive=True, maximum=10.0),
         sampling_steps=steps_value,
     )
     section.finish()
@@ -250,17 +252,19 @@ def _planner(section: _Section) -> PlannerConfig:
 
 
 def _perception(section: _Section) -> PerceptionConfig:
-    detector = section.text("detector", "yolo", choices=DETECTORS)
+    # The defaults are PerceptionConfig's own.
+    detector = section.text("detector", PerceptionConfig.detector, choices=DETECTORS)
     weights = section.path_text("weights")
-    if weights is not None:
-        if not weights.is_file():
-            raise section.error("weights", f"no weights file at {weights}")
+    if weights is not None and not weights.is_file():
+        raise section.error("weights", f"no weights file at {weights}")
     config = PerceptionConfig(
         detector=detector,
-        confidence_min=section.number("confidence_min", 0.3, minimum=0.0, maximum=1.0),
+        confidence_min=section.number("confidence_min", PerceptionConfig.confidence_min, minimum=0.0,
+                                      maximum=1.0),
         weights=weights,
-        coast_s=section.number("coast_s", 8.0, minimum=0.0, maximum=120.0),
-        match_radius_m=section.number("match_radius_m", 4.0, positive=True, maximum=100.0),
+        coast_s=section.number("coast_s", PerceptionConfig.coast_s, minimum=0.0, maximum=120.0),
+        match_radius_m=section.number("match_radius_m", PerceptionConfig.match_radius_m, positive=True,
+                                      maximum=100.0),
     )
     section.finish()
     return config

@@ -16,11 +16,13 @@ from pathlib import Path
 
 import cv2
 
+from mission.schema import PerceptionConfig
+
 NAME = "evaluate-detector"
 HELP = "precision, recall, mAP50, goal-centre error and latency of a YOLO ONNX detector on held-out rendered frames"
 
 # The confidence a mission keeps detections from (perception.confidence_min's default).
-_MISSION_CONFIDENCE_MIN = 0.3
+_MISSION_CONFIDENCE_MIN = PerceptionConfig.confidence_min
 _AP_CONFIDENCE_FLOOR = 0.001  # detections scored for AP50 go down to here, as ultralytics' val
 
 

@@ -16,6 +16,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
+
 from common.errors import InputError
 
 ARCHITECTURE = "yolo11n.yaml"
@@ -45,8 +47,6 @@ class TrainSettings:
 def settings_of_run(run_dir: Path) -> TrainSettings:
     """The settings a run in ``run_dir`` was trained with, read back from ultralytics' own
     ``train/args.yaml`` (the torch thread count is not recorded there: the default stands)."""
-    import yaml
-
     args_yaml = run_dir / "train" / "args.yaml"
     if not args_yaml.is_file():
         raise InputError("no training run here", file=args_yaml)
