@@ -172,10 +172,10 @@ def _sites(top: _Section, world: Any) -> dict[str, tuple[float, float]]:
 
 
 def _vehicle(section: _Section) -> VehicleConfig:
-    config = VehicleConfig(
+    config = VehicleConfig(  # the defaults are VehicleConfig's own
         connection=section.text("connection"),
-        altitude_m=section.number("altitude_m", 1.5, positive=True, maximum=100.0),
-        speed_mps=section.number("speed_mps", 0.3, positive=True, maximum=20.0),
+        altitude_m=section.number("altitude_m", VehicleConfig.altitude_m, positive=True, maximum=100.0),
+        speed_mps=section.number("speed_mps", VehicleConfig.speed_mps, positive=True, maximum=20.0),
         signing_key_file=_signing_key_file(section),
     )
     section.finish()
@@ -199,14 +199,14 @@ def _signing_key_file(section: _Section) -> Path | None:
 def _safety(section: _Section, world: Any, vehicle: VehicleConfig) -> SafetyConfig:
     has_geofence = section.has("geofence") or world is not None
     geofence = _geofence(section.section("geofence"), world) if has_geofence else None
-    config = SafetyConfig(
-        standoff_m=section.number("standoff_m", 1.0, positive=True, maximum=20.0),
-        max_speed_mps=section.number("max_speed_mps", 1.0, positive=True, maximum=20.0),
+    config = SafetyConfig(  # the defaults are SafetyConfig's own
+        standoff_m=section.number("standoff_m", SafetyConfig.standoff_m, positive=True, maximum=20.0),
+        max_speed_mps=section.number("max_speed_mps", SafetyConfig.max_speed_mps, positive=True, maximum=20.0),
         geofence=geofence,
-        min_battery_pct=section.number("min_battery_pct", 20.0, minimum=0.0, maximum=100.0),
-        link_timeout_s=section.number("link_timeout_s", 2.0, positive=True, maximum=60.0),
-        hold_s=section.number("hold_s", 2.0, minimum=0.0, maximum=60.0),
-        on_fault=section.text("on_fault", "rtl", choices=FAULT_ACTIONS),
+        min_battery_pct=section.number("min_battery_pct", SafetyConfig.min_battery_pct, minimum=0.0, maximum=100.0),
+        link_timeout_s=section.number("link_timeout_s", SafetyConfig.link_timeout_s, positive=True, maximum=60.0),
+        hold_s=section.number("hold_s", SafetyConfig.hold_s, minimum=0.0, maximum=60.0),
+        on_fault=section.text("on_fault", SafetyConfig.on_fault, choices=FAULT_ACTIONS),
     )
     if geofence is not None and vehicle.altitude_m >= geofence.ceiling_m:
         raise section.error("geofence", f"vehicle.altitude_m {vehicle.altitude_m:g} is not below the "
