@@ -1,8 +1,8 @@
 """A* on the floor the depth image shows: the planner's fallback and a baseline.
 
-The blocked cells are what stands above the floor in the depth image (see
-``project.standing_points_ned``), on a local grid spanning the start and goal floor points with
-a margin. Two grids, strictest first (``depth_floor_grids``):
+The blocked cells are what stands above the floor in the depth image (more than
+``project.FLOOR_TOLERANCE_M`` above it), on a local grid spanning the start and goal floor points with
+a margin. Two grids, strictest first (``DepthFloor``):
 
 1. *person-aware* (``person_aware_grid``): the depth cannot tell a person from a box, so every
    standing thing whose footprint is person-sized (standing or lying) keeps the stand-off that
@@ -35,6 +35,7 @@ fails: see docs/BENCHMARKS.md, Planner.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -43,8 +44,7 @@ from scipy import ndimage
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
 from planner.astar import astar
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
-from planner.project import (FLOOR_TOLERANCE_M, depth_points_ned, pixels_to_floor_ned, seen_cells,
-                             standing_points_ned)
+from planner.project import FLOOR_TOLERANCE_M, depth_points_ned, pixels_to_floor_ned, seen_cells
 
 GRID_MARGIN_M = 3.0
 PERSON_RADIUS_M = 0.25
@@ -188,27 +188,31 @@ def person_aware_grid(points_ned: np.ndarray, like: FloorGrid, start_ne: np.ndar
     return clear_disc(grid, goal_ne, inflation_m)
 
 
-def depth_floor_grids(depth_m: np.ndarray, view: CameraView, start_ne: np.ndarray, goal_ne: np.ndarray,
-                      clearance_m: float, resolution_m: float) -> list[FloorGrid]:
-    """The grids a plan is checked on and A* replans on, strictest first (see the module's
-    docstring), on a local grid around start and goal."""
-    like = local_grid_spec(np.stack([start_ne, goal_ne]), resolution_m)
-    points_ned = standing_points_ned(grid_depth(depth_m), view.intrinsics, view.pose)
-    camera_height_m = -view.pose.position_ned[2]
-    points_ned = points_ned[-points_ned[:, 2] <= camera_height_m + OVERHEAD_MARGIN_M]
-    return [person_aware_grid(points_ned, like, start_ne, goal_ne, clearance_m),
-            clearance_grid(points_ned, like, start_ne, goal_ne, clearance_m)]
+class DepthFloor:
+    """What one depth image shows of the floor around a start and goal: the grids a plan is
+    checked on and A* replans on (strictest first, see the module's docstring), and the cells
+    where the depth shows the floor itself. The depth is projected once for both."""
 
+    def __init__(self, depth_m: np.ndarray, view: CameraView, start_ne: np.ndarray, goal_ne: np.ndarray,
+                 clearance_m: float, resolution_m: float) -> None:
+        like = local_grid_spec(np.stack([start_ne, goal_ne]), resolution_m)
+        points_ned = depth_points_ned(grid_depth(depth_m), view.intrinsics, view.pose)
+        height_m = -points_ned[:, 2]
+        camera_height_m = -view.pose.position_ned[2]
+        standing_ned = points_ned[(height_m > FLOOR_TOLERANCE_M) & (height_m <= camera_height_m + OVERHEAD_MARGIN_M)]
+        self.grids: list[FloorGrid] = [person_aware_grid(standing_ned, like, start_ne, goal_ne, clearance_m),
+                                       clearance_grid(standing_ned, like, start_ne, goal_ne, clearance_m)]
+        self._floor_points_ned = points_ned[np.abs(height_m) < FLOOR_TOLERANCE_M]
 
-def floor_seen_cells(depth_m: np.ndarray, view: CameraView, like: FloorGrid) -> np.ndarray:
-    """The cells of ``like`` where the depth image shows the floor.
+    @cached_property
+    def floor_seen(self) -> np.ndarray:
+        """The cells where the depth image shows the floor (only the fallback's cost map needs them).
 
-    Far from the camera the floor's returns are sparser than the grid; a closing of two cells
-    joins them, so only floor that nothing in the depth reaches is left out.
-    """
-    points_ned = depth_points_ned(grid_depth(depth_m), view.intrinsics, view.pose)
-    seen = seen_cells(points_ned[np.abs(points_ned[:, 2]) < FLOOR_TOLERANCE_M], like)
-    return seen | ndimage.binary_closing(seen, iterations=2)
+        Far from the camera the floor's returns are sparser than the grid; a closing of two cells
+        joins them, so only floor that nothing in the depth reaches is left out.
+        """
+        seen = seen_cells(self._floor_points_ned, self.grids[0])
+        return seen | ndimage.binary_closing(seen, iterations=2)
 
 
 def path_cost_map(grid: FloorGrid, floor_seen: np.ndarray | None) -> np.ndarray:
@@ -225,7 +229,7 @@ def path_cost_map(grid: FloorGrid, floor_seen: np.ndarray | None) -> np.ndarray:
 def astar_on_grid_px(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
                      view: CameraView, floor_seen: np.ndarray | None = None) -> np.ndarray | None:
     """The cheapest A* floor path from start to goal on ``grid``, as pixels (N×2) of ``view``; None
-    if unreachable. ``floor_seen`` (``floor_seen_cells``) adds the cost of unseen floor."""
+    if unreachable. ``floor_seen`` (``DepthFloor.floor_seen``) adds the cost of unseen floor."""
     cells = astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]), tuple(grid.cells_of(goal_ne)[0]),
                   extra_cost=path_cost_map(grid, floor_seen))
     if cells is None:
@@ -253,6 +257,5 @@ def astar_on_depth_px(depth_m: np.ndarray, view: CameraView, start_px: np.ndarra
     ends_ned = pixels_to_floor_ned(np.stack([start_px, goal_px]), view.intrinsics, view.pose, depth_m)
     if not np.isfinite(ends_ned).all():
         return None
-    grids = depth_floor_grids(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], clearance_m, resolution_m)
-    return astar_on_grids_px(grids, ends_ned[0, :2], ends_ned[1, :2], view,
-                             floor_seen_cells(depth_m, view, grids[0]))
+    floor = DepthFloor(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], clearance_m, resolution_m)
+    return astar_on_grids_px(floor.grids, ends_ned[0, :2], ends_ned[1, :2], view, floor.floor_seen)

@@ -72,13 +72,6 @@ def depth_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: Ca
     return pixel_to_world(uv_px[valid], depth[valid], intrinsics.scaled(cols, rows), pose)
 
 
-def standing_points_ned(depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
-                        min_height_m: float = FLOOR_TOLERANCE_M, floor_down_m: float = 0.0) -> np.ndarray:
-    """The points (N×3 NED) the depth image shows standing more than ``min_height_m`` above the floor."""
-    points_ned = depth_points_ned(depth_m, intrinsics, pose)
-    return points_ned[(floor_down_m - points_ned[:, 2]) > min_height_m]
-
-
 def seen_cells(points_ned: np.ndarray, like: FloorGrid) -> np.ndarray:
     """A boolean map of ``like``'s shape: the cells holding at least one of ``points_ned``."""
     cells = like.cells_of(points_ned[:, :2])

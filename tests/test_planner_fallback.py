@@ -3,7 +3,7 @@ import numpy as np
 
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle, world_to_pixel
 from planner.api import Planner
-from planner.depth_astar import CameraView, depth_floor_grids
+from planner.depth_astar import CameraView, DepthFloor
 from planner.masks import mask_x0, to_diffusion
 from planner.project import collides, pixels_to_floor_ned
 
@@ -57,13 +57,13 @@ def test_floor_points_of_floor_pixels_match_with_and_without_depth():
 def test_depth_shows_the_wall_on_the_floor_grid():
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     goal_ne = np.array([7.0, 0.0])
-    person_aware, grid = depth_floor_grids(_depth(True), VIEW, start_ne, goal_ne, clearance_m=0.3, resolution_m=0.1)
+    person_aware, grid = DepthFloor(_depth(True), VIEW, start_ne, goal_ne, clearance_m=0.3, resolution_m=0.1).grids
     assert grid.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
     assert not grid.blocked_at(np.array([[2.0, 0.0], [7.0, 0.0]])).any()
     assert collides(np.array([start_ne, goal_ne]), grid)
     assert person_aware.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]  # a wall is no person: clearance only
     assert not person_aware.blocked_at(np.array([[WALL_NORTH_M, WALL_HALF_WIDTH_M + 0.6]]))[0]
-    assert not any(g.occupied.any() for g in depth_floor_grids(_depth(False), VIEW, start_ne, goal_ne, 0.3, 0.1))
+    assert not any(g.occupied.any() for g in DepthFloor(_depth(False), VIEW, start_ne, goal_ne, 0.3, 0.1).grids)
 
 
 def test_planner_falls_back_to_astar_around_an_obstacle_in_depth():
@@ -95,8 +95,8 @@ def test_the_ceiling_is_no_obstacle_but_a_wall_under_it_is():
     goal_ne = np.array([7.0, 0.0])
     ceiling = _depth(ceiling_m=2.5, pose=pose)
     assert (ceiling != _depth(pose=pose)).sum() > 1000  # the view does show the ceiling
-    assert not any(g.occupied.any() for g in depth_floor_grids(ceiling, view, start_ne, goal_ne, 0.3, 0.1))
-    walled = depth_floor_grids(_depth(True, ceiling_m=2.5, pose=pose), view, start_ne, goal_ne, 0.3, 0.1)[1]
+    assert not any(g.occupied.any() for g in DepthFloor(ceiling, view, start_ne, goal_ne, 0.3, 0.1).grids)
+    walled = DepthFloor(_depth(True, ceiling_m=2.5, pose=pose), view, start_ne, goal_ne, 0.3, 0.1).grids[1]
     assert walled.blocked_at(np.array([[WALL_NORTH_M, 0.0]]))[0]
 
 
@@ -104,11 +104,11 @@ def test_person_sized_things_keep_the_standoff_and_wide_ones_the_clearance():
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     goal_ne = np.array([7.0, 0.0])
     beside = np.array([[4.0, 0.0], [4.0, -0.2]])  # 0.7 m and 0.9 m from the panels' near edge
-    person = depth_floor_grids(_depth(panels=(PERSON_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
+    person = DepthFloor(_depth(panels=(PERSON_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1).grids[0]
     assert person.blocked_at(beside).all()
-    wide = depth_floor_grids(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
+    wide = DepthFloor(_depth(panels=(WIDE_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1).grids[0]
     assert not wide.blocked_at(beside).any() and wide.blocked_at(np.array([[4.0, 0.5]]))[0]
-    low = depth_floor_grids(_depth(panels=(LOW_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
+    low = DepthFloor(_depth(panels=(LOW_PANEL,)), VIEW, start_ne, goal_ne, 0.3, 0.1).grids[0]
     assert not low.blocked_at(beside).any() and low.blocked_at(np.array([[4.0, 0.5]]))[0]
 
 
@@ -116,7 +116,7 @@ def test_goal_person_is_not_an_obstacle_on_the_person_aware_grid():
     goal_ne = np.array([7.0, 0.0])
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     at_goal = _depth(panels=((6.8, -0.2, 0.2, 1.7),))  # the person's front, 0.2 m before their feet
-    grid = depth_floor_grids(at_goal, VIEW, start_ne, goal_ne, 0.3, 0.1)[0]
+    grid = DepthFloor(at_goal, VIEW, start_ne, goal_ne, 0.3, 0.1).grids[0]
     assert not collides(np.array([start_ne, goal_ne]), grid)
 
 
@@ -134,13 +134,13 @@ def test_planner_replans_round_a_person_but_keeps_a_plan_beside_an_obstacle():
 
 def test_fallback_keeps_off_the_edge_and_prefers_floor_the_depth_shows():
     from planner.astar import astar
-    from planner.depth_astar import EDGE_MARGIN_M, astar_on_grid_px, floor_seen_cells, path_cost_map
+    from planner.depth_astar import EDGE_MARGIN_M, astar_on_grid_px, path_cost_map
 
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
     goal_ne = np.array([7.0, 0.0])
     depth = _depth(True)
-    grid = depth_floor_grids(depth, VIEW, start_ne, goal_ne, 0.3, 0.1)[1]
-    seen = floor_seen_cells(depth, VIEW, grid)
+    floor = DepthFloor(depth, VIEW, start_ne, goal_ne, 0.3, 0.1)
+    grid, seen = floor.grids[1], floor.floor_seen
     in_front, behind, beside = grid.cells_of(np.array([[2.0, 0.0], [5.0, 0.0], [4.0, 2.5]]))
     assert seen[tuple(in_front)] and not seen[tuple(behind)] and seen[tuple(beside)]
     cost = path_cost_map(grid, seen)

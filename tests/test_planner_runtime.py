@@ -103,13 +103,13 @@ def test_shipped_onnx_network_matches_the_torch_module():
 
 def test_shipped_planner_with_depth_returns_a_collision_free_plan():
     from planner.api import Planner
-    from planner.depth_astar import depth_floor_grids
+    from planner.depth_astar import DepthFloor
     from planner.project import collides, pixels_to_floor_ned
 
     rgb, start, goal, depth_m, view = _view()
     plan = Planner.from_weights().plan(rgb, start, goal, depth_m, view)
     assert plan.collision_free is True and plan.source in ("diffusion", "astar")
     ends_ned = pixels_to_floor_ned(np.stack([start, goal]), view.intrinsics, view.pose, depth_m)
-    grids = depth_floor_grids(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], 0.3, 0.1)
+    grids = DepthFloor(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], 0.3, 0.1).grids
     floor_ned = pixels_to_floor_ned(plan.path_px, view.intrinsics, view.pose, depth_m)
     assert any(not collides(floor_ned[:, :2], grid) for grid in grids)
