@@ -276,27 +276,40 @@ class VehicleLink:
     def request_streams(self, rate_hz: float | None = None) -> None:
         """Ask for each message the cache reads (MAV_CMD_SET_MESSAGE_INTERVAL).
 
-        The requests go out together and share one ack timeout; any that is refused or unanswered
-        is logged and covered by REQUEST_DATA_STREAM (all streams), which older firmware needs.
+        The requests go out together and share one ack timeout; those left unanswered are sent
+        again, up to ``ack_retries`` times (a vehicle still booting, or a loaded machine, answers
+        the last of them late). Any that is refused or never answered is logged and covered by
+        REQUEST_DATA_STREAM (all streams), which older firmware needs.
         """
         self._require_link()
         rate_hz = self.stream_rate_hz if rate_hz is None else rate_hz
         key = ("COMMAND_ACK", mavlink.MAV_CMD_SET_MESSAGE_INTERVAL)
-        waiting = []
-        for message_id, message_rate_hz in _STREAMED_MESSAGES.items():
-            interval_us = 1e6 / (message_rate_hz or rate_hz)
-            pending = self._router.expect(key)
-            self._send_command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [message_id, interval_us, 0, 0, 0, 0, 0], 0)
-            waiting.append((message_id, pending))
-        deadline = time.monotonic() + self.ack_timeout_s
+        unanswered = {message_id: 1e6 / (message_rate_hz or rate_hz)
+                      for message_id, message_rate_hz in _STREAMED_MESSAGES.items()}
         all_accepted = True
-        for message_id, pending in waiting:
-            ack = pending.wait(max(0.0, deadline - time.monotonic()))
-            if ack is None or ack.result != mavlink.MAV_RESULT_ACCEPTED:
-                self._router.cancel(key, pending)
-                all_accepted = False
-                log.warning("SET_MESSAGE_INTERVAL for message %d: %s", message_id,
-                            "no ack" if ack is None else acks.result_name(ack.result))
+        for _ in range(1 + max(0, self.ack_retries)):
+            waiting = []
+            for message_id, interval_us in unanswered.items():
+                pending = self._router.expect(key)
+                self._send_command_long(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, [message_id, interval_us, 0, 0, 0, 0, 0], 0)
+                waiting.append((message_id, pending))
+            deadline = time.monotonic() + self.ack_timeout_s
+            late = {}
+            for message_id, pending in waiting:
+                ack = pending.wait(max(0.0, deadline - time.monotonic()))
+                if ack is None:
+                    self._router.cancel(key, pending)
+                    late[message_id] = unanswered[message_id]
+                elif ack.result != mavlink.MAV_RESULT_ACCEPTED:
+                    all_accepted = False
+                    log.warning("SET_MESSAGE_INTERVAL for message %d: %s", message_id, acks.result_name(ack.result))
+            unanswered = late
+            if not unanswered:
+                break
+        for message_id in unanswered:
+            all_accepted = False
+            log.warning("SET_MESSAGE_INTERVAL for message %d: no ack after %d tries", message_id,
+                        1 + max(0, self.ack_retries))
         if not all_accepted:
             self._send(self._conn.mav.request_data_stream_encode(
                 *self.vehicle_ids, mavlink.MAV_DATA_STREAM_ALL, max(1, round(rate_hz)), 1))

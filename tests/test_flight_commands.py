@@ -78,6 +78,27 @@ def test_request_streams_asks_for_what_the_cache_reads(peer):
         link.close()
 
 
+def test_request_streams_asks_again_for_a_message_left_unanswered(peer):
+    home_requests = []
+
+    def on_command(msg):  # the first request for HOME_POSITION goes unanswered, as on a busy vehicle
+        if msg.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL and int(msg.param1) == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
+            home_requests.append(msg)
+            if len(home_requests) == 1:
+                return
+        peer.ack(msg.command, mavlink.MAV_RESULT_ACCEPTED, msg)
+    peer.on("COMMAND_LONG", on_command)
+    link = VehicleLink(peer.url, ack_timeout_s=0.3)
+    try:
+        link.connect(timeout_s=5.0)
+        assert len(home_requests) == 2
+        intervals = [m for m in peer.received("COMMAND_LONG") if m.command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL]
+        assert len(intervals) == len({int(m.param1) for m in intervals}) + 1  # only the unanswered one again
+        assert not peer.received("REQUEST_DATA_STREAM")
+    finally:
+        link.close()
+
+
 def test_refused_arm_carries_result_and_statustext_reason(peer):
     def refuse(msg):
         # ArduPilot's order: the ack, then the reasons as CRITICAL lines a moment later.
