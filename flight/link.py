@@ -247,10 +247,6 @@ class VehicleLink:
         """One SET_POSITION_TARGET_LOCAL_NED: a position, with an optional velocity feed-forward."""
         self._send_local_target(position_ned, velocity_ned, yaw_rad)
 
-    def send_velocity_target_ned(self, velocity_ned: Sequence[float], yaw_rad: float | None = None) -> None:
-        """One velocity-only target; ArduCopter keeps it for GUID_TIMEOUT (3 s), then stops."""
-        self._send_local_target(None, velocity_ned, yaw_rad)
-
     def get_param(self, name: str) -> float:
         """Read a parameter (PARAM_REQUEST_READ, answered by PARAM_VALUE)."""
         param_id = self._param_id(name)
@@ -346,13 +342,13 @@ class VehicleLink:
     def _send_command_long(self, command: int, params: Sequence[float], confirmation: int) -> None:
         self._send(self._conn.mav.command_long_encode(*self.vehicle_ids, command, confirmation, *params))
 
-    def _send_local_target(self, position_ned, velocity_ned, yaw_rad: float | None) -> None:
+    def _send_local_target(self, position_ned: Sequence[float], velocity_ned: Sequence[float] | None,
+                           yaw_rad: float | None) -> None:
         if self._cache.vehicle_ids is None:
             raise LinkError(f"{self.url}: not connected")
-        x, y, z = (float(v) for v in position_ned) if position_ned is not None else (0.0, 0.0, 0.0)
+        x, y, z = (float(v) for v in position_ned)
         vx, vy, vz = (float(v) for v in velocity_ned) if velocity_ned is not None else (0.0, 0.0, 0.0)
-        mask = type_mask(position=position_ned is not None, velocity=velocity_ned is not None,
-                         yaw=yaw_rad is not None)
+        mask = type_mask(position=True, velocity=velocity_ned is not None, yaw=yaw_rad is not None)
         self._send(self._conn.mav.set_position_target_local_ned_encode(
             self._time_boot_ms(), *self.vehicle_ids, mavlink.MAV_FRAME_LOCAL_NED, mask,
             x, y, z, vx, vy, vz, 0.0, 0.0, 0.0, float(yaw_rad or 0.0), 0.0))

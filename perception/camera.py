@@ -59,10 +59,6 @@ class CameraIntrinsics:
         return 2.0 * math.atan(self.width / (2.0 * self.fx))
 
     @property
-    def vfov_rad(self) -> float:
-        return 2.0 * math.atan(self.height / (2.0 * self.fy))
-
-    @property
     def matrix(self) -> np.ndarray:
         """The 3×3 camera matrix K."""
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
@@ -186,10 +182,3 @@ def ray_floor_intersection(uv_px: np.ndarray, intrinsics: CameraIntrinsics, pose
         scale = height_above_floor_m / rays_ned[:, 2]
     scale = np.where(scale > 0, scale, np.nan)
     return np.asarray(pose.position_ned, dtype=float) + rays_ned * scale[:, None]
-
-
-def floor_depth_at_pixels(uv_px: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose,
-                          floor_down_m: float = 0.0) -> np.ndarray:
-    """The z-depth the floor would have at each pixel (NaN where the ray misses the floor)."""
-    points_ned = ray_floor_intersection(uv_px, intrinsics, pose, floor_down_m)
-    return pose.world_to_camera(points_ned)[:, 2]

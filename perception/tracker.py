@@ -122,12 +122,6 @@ class GoalTracker:
         self._kf.predict()
         self._t_s = t_s
 
-    def reset(self) -> None:
-        """Forget the track (the next step looks for someone else)."""
-        self._kf = None
-        self._t_s = self._last_update_t_s = -math.inf
-        self._updates = self._consecutive_outliers = 0
-
     def mahalanobis_sq(self, goal_ne: np.ndarray) -> float:
         """Squared Mahalanobis distance of a measurement from the current prediction."""
         kf = self._require_track()
