@@ -154,6 +154,11 @@ class PerceptionLoop:
         if estimate is None:
             tracker.predict(frame.time_s)
             return
+        if live and estimate.selected_by != "track" and self.confirmations.get(role, 0) < CONFIRM_FRAMES:
+            # Nobody near the unconfirmed track: what started it did not come back. Start again
+            # on this detection, so that scattered boxes (false positives anywhere near the site)
+            # never confirm one another into a target.
+            tracker = self.trackers[role] = GoalTracker(self.tracker_config)
         result = tracker.update(estimate.goal_ne, frame.time_s)
         if result == "started":
             self.confirmations[role] = 0

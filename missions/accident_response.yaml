@@ -17,6 +17,7 @@ perception:
   detector: yolo        # the shipped person detector, perception/weights/yolo11n_person.onnx
   confidence_min: 0.3
   coast_s: 8.0
+  match_radius_m: 5.0   # the victim lies about 3 m from the reported site, and the position estimate drifts
 steps:
   - takeoff
   - goto: hospital

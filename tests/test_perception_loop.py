@@ -1,0 +1,68 @@
+"""PerceptionLoop: frames on the vehicle clock, detections → goal → tracker, and the rule that
+a target is only reported once CONFIRM_FRAMES frames agree on where it stands."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from mission.perception_loop import CONFIRM_FRAMES, Capture, PerceptionLoop
+from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from perception.detectors.base import Detection
+from perception.target import estimate_goal
+
+INTRINSICS = CameraIntrinsics.d455()
+TELEMETRY = SimpleNamespace(position_ned=np.array([0.0, 0.0, -1.5]), roll_rad=0.0, pitch_rad=0.0, yaw_rad=0.0)
+DEPTH_M = np.full((INTRINSICS.height, INTRINSICS.width), 4.0, dtype=np.float32)
+LEFT_BOX = np.array([150.0, 180.0, 210.0, 330.0])
+RIGHT_BOX = np.array([430.0, 180.0, 490.0, 330.0])
+
+
+class ScriptedDetector:
+    """Reports the next box of ``boxes`` on each frame."""
+
+    def __init__(self, boxes: list[np.ndarray]) -> None:
+        self.boxes = list(boxes)
+
+    def detect(self, rgb: np.ndarray) -> list[Detection]:
+        return [Detection(self.boxes.pop(0), 0.45)]
+
+
+def _goal_ne(box: np.ndarray) -> np.ndarray:
+    pose = camera_pose_from_vehicle(TELEMETRY.position_ned, 0.0, 0.0, 0.0, CameraMount())
+    return estimate_goal(Detection(box, 0.45), DEPTH_M, INTRINSICS, pose).goal_ne
+
+
+def _states(boxes: list[np.ndarray]) -> list[str]:
+    """The target's state after each frame, one frame showing each box in turn."""
+    capture = lambda pose, t_s: Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
+    loop = PerceptionLoop(capture, ScriptedDetector(boxes), INTRINSICS, confidence_min=0.3)
+    site_ne = (_goal_ne(LEFT_BOX) + _goal_ne(RIGHT_BOX)) / 2.0
+    look_for = {"role": "victim", "near_ne": site_ne.tolist()}
+    states = []
+    try:
+        for frame in range(len(boxes) + 1):
+            result = loop.offer(TELEMETRY, frame * loop.frame_period_s, look_for)
+            if result is not None:
+                states.append(result.targets["victim"]["state"])
+            loop.finish()
+    finally:
+        loop.close()
+    return states
+
+
+def test_the_boxes_place_two_people_apart_and_near_the_site():
+    apart_m = np.linalg.norm(_goal_ne(LEFT_BOX) - _goal_ne(RIGHT_BOX))
+    assert 1.5 < apart_m < 8.0  # beyond the track gate, both within the site radius of the midpoint
+
+
+def test_a_person_seen_in_the_same_place_is_confirmed():
+    states = _states([LEFT_BOX] * (CONFIRM_FRAMES + 1))
+    assert states[:CONFIRM_FRAMES - 1] == ["tentative"] * (CONFIRM_FRAMES - 1)
+    assert states[CONFIRM_FRAMES - 1] == "tracking"
+
+
+def test_boxes_that_never_agree_are_never_confirmed():
+    # False positives scattered near the site: each is a new tentative track, none confirms another.
+    states = _states([LEFT_BOX, RIGHT_BOX] * CONFIRM_FRAMES)
+    assert states and set(states) == {"tentative"}
