@@ -20,7 +20,7 @@ import numpy as np
 
 from common.errors import InputError
 from planner.denoisers import OnnxDenoiser
-from planner.depth_astar import CameraView, DepthFloor, astar_on_grids_px
+from planner.depth_astar import CameraView, DepthFloor
 from planner.masks import MASK_SIZE_PX, condition_tensor, from_diffusion, gaussian_blob, resize_rgb, to_diffusion
 from planner.path_from_mask import path_from_mask
 from planner.project import collides, pixels_to_floor_ned
@@ -114,10 +114,10 @@ class Planner:
         floor = DepthFloor(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], self.clearance_m, FALLBACK_RESOLUTION_M)
         path_ned = pixels_to_floor_ned(path_px, view.intrinsics, view.pose, depth_m)
         # The plan stands when it keeps the stand-off from everything person-sized in view; else
-        # A* replans on the strictest grid that still joins start and goal.
+        # A* replans, inside the view first, on the strictest grid that still joins start and goal.
         if not collides(path_ned[:, :2], floor.grids[0]):
             return Plan(path_px, time.perf_counter() - began, "diffusion", True, mask)
-        astar_px = astar_on_grids_px(floor.grids, ends_ned[0, :2], ends_ned[1, :2], view, floor.floor_seen)
+        astar_px = floor.replan_px()
         if astar_px is None:
             return Plan(path_px, time.perf_counter() - began, "diffusion", False, mask)
         return Plan(astar_px, time.perf_counter() - began, "astar", True, mask)

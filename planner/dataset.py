@@ -42,7 +42,7 @@ from perception.camera import (CameraIntrinsics, CameraMount, CameraPose, camera
                                ray_floor_intersection, world_to_pixel)
 from planner.astar import astar, path_length, shortcut
 from planner.floor_grid import FloorGrid
-from planner.project import collides
+from planner.project import collides, floor_cells_in_view
 from planner.masks import MASK_SIZE_PX, mask_x0, resize_rgb
 
 SPLITS = {"train": 8000, "val": 1500, "test": 300}
@@ -97,17 +97,6 @@ def _floor_grid(world, config: DatasetConfig, altitude_m: float, goal_person,
     return floor
 
 
-def visible_floor(grid: FloorGrid, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
-    """Cells whose centre the camera sees on the floor (inside the image, in front)."""
-    rows, cols = grid.shape
-    cells = np.stack(np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"), axis=-1).reshape(-1, 2)
-    centres = grid.centres_of(cells)
-    uv, depth = world_to_pixel(np.column_stack([centres, np.zeros(len(centres))]), intrinsics, pose)
-    inside = (depth > 0.1) & (uv[:, 0] >= 0.5) & (uv[:, 0] <= intrinsics.width - 0.5) \
-        & (uv[:, 1] >= 0.5) & (uv[:, 1] <= intrinsics.height)
-    return inside.reshape(rows, cols)
-
-
 def _crop_grid(grid: FloorGrid, centre_ne: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A STORED_GRID_CELLS² crop of ``grid`` centred at ``centre_ne``; outside the arena is blocked."""
     half = STORED_GRID_CELLS // 2
@@ -149,7 +138,7 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
     goal_64 = world_to_pixel(feet_ned[None], intr64, pose)[0][0]
     if not np.isfinite(start_ned).all() or not (1.0 <= goal_64[0] <= 63.0 and 1.0 <= goal_64[1] <= 63.0):
         return None
-    allowed = visible_floor(grid, intr64, pose)
+    allowed = floor_cells_in_view(grid, intr64, pose)
     start_rc, goal_rc = grid.cells_of(start_ned[:2])[0], grid.cells_of(feet_ned[:2])[0]
     if not (grid.inside(start_rc)[0] and grid.inside(goal_rc)[0]):
         return None

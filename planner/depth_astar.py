@@ -44,7 +44,8 @@ from scipy import ndimage
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
 from planner.astar import astar
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
-from planner.project import FLOOR_TOLERANCE_M, depth_points_ned, pixels_to_floor_ned, seen_cells
+from planner.project import (FLOOR_TOLERANCE_M, depth_points_ned, floor_cells_in_view, pixels_to_floor_ned,
+                             seen_cells)
 
 GRID_MARGIN_M = 3.0
 PERSON_RADIUS_M = 0.25
@@ -203,6 +204,8 @@ class DepthFloor:
         self.grids: list[FloorGrid] = [person_aware_grid(standing_ned, like, start_ne, goal_ne, clearance_m),
                                        clearance_grid(standing_ned, like, start_ne, goal_ne, clearance_m)]
         self._floor_points_ned = points_ned[np.abs(height_m) < FLOOR_TOLERANCE_M]
+        self._view, self._start_ne, self._goal_ne = view, start_ne, goal_ne
+        self._end_radius_m = clearance_m + CLEARANCE_CELLS * resolution_m
 
     @cached_property
     def floor_seen(self) -> np.ndarray:
@@ -213,6 +216,20 @@ class DepthFloor:
         """
         seen = seen_cells(self._floor_points_ned, self.grids[0])
         return seen | ndimage.binary_closing(seen, iterations=2)
+
+    def replan_px(self) -> np.ndarray | None:
+        """A* from start to goal, as pixels of the view; None when no grid joins them.
+
+        First on the floor inside the camera's view, strictest grid first: the frame shows
+        nothing of what lies beyond its edges, and a detour out there meets what the camera
+        could not see (the ground truth, too, plans inside the view). Then, where the view
+        leaves no way through, on the whole grids.
+        """
+        outside = ~floor_cells_in_view(self.grids[0], self._view.intrinsics, self._view.pose)
+        outside = clear_disc(self.grids[0].with_occupied(outside), self._start_ne, self._end_radius_m)
+        outside = clear_disc(outside, self._goal_ne, self._end_radius_m).occupied
+        in_view = [grid.with_occupied(grid.occupied | outside) for grid in self.grids]
+        return astar_on_grids_px(in_view + self.grids, self._start_ne, self._goal_ne, self._view, self.floor_seen)
 
 
 def path_cost_map(grid: FloorGrid, floor_seen: np.ndarray | None) -> np.ndarray:
@@ -257,5 +274,4 @@ def astar_on_depth_px(depth_m: np.ndarray, view: CameraView, start_px: np.ndarra
     ends_ned = pixels_to_floor_ned(np.stack([start_px, goal_px]), view.intrinsics, view.pose, depth_m)
     if not np.isfinite(ends_ned).all():
         return None
-    floor = DepthFloor(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], clearance_m, resolution_m)
-    return astar_on_grids_px(floor.grids, ends_ned[0, :2], ends_ned[1, :2], view, floor.floor_seen)
+    return DepthFloor(depth_m, view, ends_ned[0, :2], ends_ned[1, :2], clearance_m, resolution_m).replan_px()

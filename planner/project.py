@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, ray_floor_intersection
+from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, ray_floor_intersection, world_to_pixel
 from planner.floor_grid import FloorGrid
 
 FLOOR_TOLERANCE_M = 0.15  # a depth point this close to the floor plane is floor
@@ -79,3 +79,15 @@ def seen_cells(points_ned: np.ndarray, like: FloorGrid) -> np.ndarray:
     seen = np.zeros(like.shape, dtype=bool)
     seen[cells[:, 0], cells[:, 1]] = True
     return seen
+
+
+def floor_cells_in_view(grid: FloorGrid, intrinsics: CameraIntrinsics, pose: CameraPose) -> np.ndarray:
+    """A boolean map of ``grid``'s shape: the cells whose centre on the floor falls inside the
+    image, in front of the camera (seen or hidden behind something: this is the view, not the depth)."""
+    rows, cols = grid.shape
+    cells = np.stack(np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"), axis=-1).reshape(-1, 2)
+    centres = grid.centres_of(cells)
+    uv, depth = world_to_pixel(np.column_stack([centres, np.zeros(len(centres))]), intrinsics, pose)
+    inside = (depth > 0.1) & (uv[:, 0] >= 0.5) & (uv[:, 0] <= intrinsics.width - 0.5) \
+        & (uv[:, 1] >= 0.5) & (uv[:, 1] <= intrinsics.height)
+    return inside.reshape(rows, cols)

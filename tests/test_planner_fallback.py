@@ -155,3 +155,26 @@ def test_fallback_keeps_off_the_edge_and_prefers_floor_the_depth_shows():
     shortest_ne = grid.centres_of(astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]),
                                         tuple(grid.cells_of(goal_ne)[0])))
     assert wall_gap_m(cheapest_ne) >= wall_gap_m(shortest_ne) + EDGE_MARGIN_M / 2
+
+
+def test_fallback_plans_inside_the_view_before_going_round_what_the_frame_cuts_off():
+    from planner.depth_astar import astar_on_grids_px
+
+    start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
+    goal_ne = np.array([7.0, -3.0])
+    gap_east_m = (1.5, 3.0)  # a door in a wall that runs out of the frame on both sides
+    depth = _depth(panels=((WALL_NORTH_M, -30.0, gap_east_m[0], WALL_HEIGHT_M),
+                           (WALL_NORTH_M, gap_east_m[1], 30.0, WALL_HEIGHT_M)))
+    floor = DepthFloor(depth, VIEW, start_ne, goal_ne, 0.3, 0.1)
+
+    def in_frame(path_px):
+        return bool(((path_px >= 0) & (path_px <= [INTRINSICS.width, INTRINSICS.height + 0.5])).all())
+
+    # On the whole grid the cheapest way runs round the wall's end, past the frame's edge ...
+    assert not in_frame(astar_on_grids_px(floor.grids, start_ne, goal_ne, VIEW, floor.floor_seen))
+    # ... the fallback takes the door it can see.
+    path_px = floor.replan_px()
+    assert in_frame(path_px)
+    path_ne = pixels_to_floor_ned(path_px, INTRINSICS, POSE)[:, :2]
+    at_wall = path_ne[np.argmin(np.abs(path_ne[:, 0] - WALL_NORTH_M)), 1]
+    assert gap_east_m[0] < at_wall < gap_east_m[1] and not collides(path_ne, floor.grids[1])
