@@ -225,7 +225,7 @@ class DepthFloor:
         could not see (the ground truth, too, plans inside the view). Then, where the view
         leaves no way through, on the whole grids. Measured (runtime configuration): 94.0 % →
         95.0 % success on the test split, 94.5 % → 94.9 % on all 1,500 validation views; inside
-        the view only, without the whole grids after it, 94.3 % on the test split.
+        the view only, without the whole grids after it, 94.7 % on the test split.
         """
         outside = ~floor_cells_in_view(self.grids[0], self._view.intrinsics, self._view.pose)
         outside = clear_disc(self.grids[0].with_occupied(outside), self._start_ne, self._end_radius_m)
