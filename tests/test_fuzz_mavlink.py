@@ -32,18 +32,24 @@ def _position_frame(peer: MavlinkPeer, north_m: float, east_m: float = 0.0, down
     return msg.pack(peer.mav)
 
 
-def _still_alive(peer: MavlinkPeer, link: VehicleLink, north_m: float) -> None:
-    """Good frames after the garbage are read again and land in the cache.
+def _send_until(peer: MavlinkPeer, link: VehicleLink, frame, predicate):
+    """Send ``frame()`` until the link's telemetry satisfies ``predicate``; None if it never does.
 
     A stream parser may swallow a frame or two while it resynchronises after a stray start
     byte, so good frames keep coming until one is seen.
     """
-    telemetry = None
     for _ in range(60):
-        peer.send_raw(_position_frame(peer, north_m))
-        telemetry = link.wait_telemetry(lambda t: abs(t.position_ned[0] - north_m) < 1e-3, timeout_s=0.05)
+        peer.send_raw(frame())
+        telemetry = link.wait_telemetry(predicate, timeout_s=0.05)
         if telemetry is not None:
-            break
+            return telemetry
+    return None
+
+
+def _still_alive(peer: MavlinkPeer, link: VehicleLink, north_m: float) -> None:
+    """Good frames after the garbage are read again and land in the cache."""
+    telemetry = _send_until(peer, link, lambda: _position_frame(peer, north_m),
+                            lambda t: abs(t.position_ned[0] - north_m) < 1e-3)
     assert telemetry is not None, "the reader stopped taking messages"
     assert all(thread.is_alive() for thread in link._threads)
     assert np.all(np.isfinite(telemetry.position_ned)) and np.all(np.isfinite(telemetry.velocity_ned))
@@ -79,8 +85,8 @@ ABSURD = st.sampled_from([math.nan, math.inf, -math.inf, 1e38, -1e38, 0.0])
 @given(x=ABSURD, y=ABSURD, z=ABSURD, roll=ABSURD)
 def test_valid_frames_with_absurd_values(pair, x, y, z, roll):
     peer, link = pair
-    peer.send(peer.mav.attitude_encode(peer.time_boot_ms(), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0))
-    assert link.wait_telemetry(lambda t: math.isfinite(t.roll_rad), timeout_s=3.0) is not None
+    sane_attitude = lambda: peer.mav.attitude_encode(peer.time_boot_ms(), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0).pack(peer.mav)
+    assert _send_until(peer, link, sane_attitude, lambda t: math.isfinite(t.roll_rad)) is not None
     peer.send(peer.mav.local_position_ned_encode(peer.time_boot_ms(), x, y, z, x, y, z))
     peer.send(peer.mav.attitude_encode(peer.time_boot_ms(), roll, roll, roll, 0.0, 0.0, 0.0))
     peer.send(peer.mav.home_position_encode(0, 0, 0, x, y, z, [1, 0, 0, 0], 0, 0, 0))
