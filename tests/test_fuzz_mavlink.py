@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from mavlink_peer import MavlinkPeer, mavlink
+from mavlink_peer import MavlinkPeer
 from flight.link import VehicleLink
 
 FUZZ = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
