@@ -152,7 +152,8 @@ class PerceptionLoop:
         estimate = select_target(detections, frame.depth_m, self.intrinsics, frame.pose,
                                  expected_ned=near_ned, track_ne=track_ne, config=self.goal_config)
         if estimate is None:
-            tracker.predict(frame.time_s)
+            if live:  # a lost track keeps its last estimate: extrapolating it on would only run away
+                tracker.predict(frame.time_s)
             return
         if live and estimate.selected_by != "track" and self.confirmations.get(role, 0) < CONFIRM_FRAMES:
             # Nobody near the unconfirmed track: what started it did not come back. Start again

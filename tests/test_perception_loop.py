@@ -19,13 +19,14 @@ RIGHT_BOX = np.array([430.0, 180.0, 490.0, 330.0])
 
 
 class ScriptedDetector:
-    """Reports the next box of ``boxes`` on each frame."""
+    """Reports the next box of ``boxes`` on each frame (None: nobody)."""
 
-    def __init__(self, boxes: list[np.ndarray]) -> None:
+    def __init__(self, boxes: list[np.ndarray | None]) -> None:
         self.boxes = list(boxes)
 
     def detect(self, rgb: np.ndarray) -> list[Detection]:
-        return [Detection(self.boxes.pop(0), 0.45)]
+        box = self.boxes.pop(0)
+        return [] if box is None else [Detection(box, 0.45)]
 
 
 def _goal_ne(box: np.ndarray) -> np.ndarray:
@@ -33,22 +34,26 @@ def _goal_ne(box: np.ndarray) -> np.ndarray:
     return estimate_goal(Detection(box, 0.45), DEPTH_M, INTRINSICS, pose).goal_ne
 
 
-def _states(boxes: list[np.ndarray]) -> list[str]:
-    """The target's state after each frame, one frame showing each box in turn."""
+def _targets(boxes: list[np.ndarray | None]) -> list[dict]:
+    """The target after each frame, one frame showing each box in turn."""
     capture = lambda pose, t_s: Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
     loop = PerceptionLoop(capture, ScriptedDetector(boxes), INTRINSICS, confidence_min=0.3)
     site_ne = (_goal_ne(LEFT_BOX) + _goal_ne(RIGHT_BOX)) / 2.0
     look_for = {"role": "victim", "near_ne": site_ne.tolist()}
-    states = []
+    targets = []
     try:
         for frame in range(len(boxes) + 1):
             result = loop.offer(TELEMETRY, frame * loop.frame_period_s, look_for)
             if result is not None:
-                states.append(result.targets["victim"]["state"])
+                targets.append(result.targets["victim"])
             loop.finish()
     finally:
         loop.close()
-    return states
+    return targets
+
+
+def _states(boxes: list[np.ndarray | None]) -> list[str]:
+    return [target["state"] for target in _targets(boxes)]
 
 
 def test_the_boxes_place_two_people_apart_and_near_the_site():
@@ -66,3 +71,12 @@ def test_boxes_that_never_agree_are_never_confirmed():
     # False positives scattered near the site: each is a new tentative track, none confirms another.
     states = _states([LEFT_BOX, RIGHT_BOX] * CONFIRM_FRAMES)
     assert states and set(states) == {"tentative"}
+
+
+def test_a_lost_track_keeps_its_last_estimate():
+    # A person walking right to left, then gone for longer than the coast.
+    walk = [np.array([430.0 - 20 * k, 180.0, 490.0 - 20 * k, 330.0]) for k in range(6)]
+    targets = _targets(walk + [None] * 30)
+    lost = [t for t in targets if t["state"] == "lost"]
+    assert len(lost) >= 2
+    assert all(t["goal_ned"] == lost[0]["goal_ned"] for t in lost)
