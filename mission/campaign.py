@@ -37,9 +37,10 @@ LOW_BATTERY = "low battery"
 GEOFENCE = "geofence breach"
 PREFLIGHT = "preflight refused"
 OUT_OF_TIME = "out of time"
+COLLISION = "collision"
 CRASH = "software error"
 CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_REJECTED, LOW_BATTERY,
-          GEOFENCE, PREFLIGHT, OUT_OF_TIME, CRASH)
+          GEOFENCE, PREFLIGHT, OUT_OF_TIME, COLLISION, CRASH)
 KEEP_LOGS = ("all", "failed", "none")
 # What a run's bulky logs are: kept only where someone will read them.
 BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
@@ -82,6 +83,8 @@ def classify(summary: dict) -> str | None:
     outcome = summary.get("outcome")
     if outcome == "succeeded":
         return None
+    if outcome == "crashed":
+        return COLLISION
     reason = (summary.get("reason") or "").lower()
     if outcome == "link lost" or "link" in reason or "ack" in reason or "timed out waiting" in reason:
         return COMMUNICATION_DROPOUT

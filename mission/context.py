@@ -53,6 +53,8 @@ class MissionClock:
             return vehicle_s + self._offset_s
 
 
+WARNING_SEVERITY = 4    # MAV_SEVERITY_WARNING: warnings, errors and the critical ones
+
 # How long a sighting of someone (anyone, not only the person sought) is kept in mind.
 PEOPLE_MEMORY_S = 3.0
 SAME_PLACE_M = 0.5      # sightings in two frames this close together are the same person
@@ -99,6 +101,9 @@ class MissionContext:
     events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
     # Computations started this tick (plans): a lockstep dry run finishes them before its clock moves.
     computing: list[Future] = field(default_factory=list)
+    # The mode the mission last put the vehicle in, once airborne (None before take-off): the
+    # autopilot leaving it on its own is a failsafe or a crash (behaviours.guards.AutopilotFlying).
+    expected_mode: str | None = None
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0
@@ -141,6 +146,13 @@ class MissionContext:
         """Wait for every computation started so far."""
         futures, self.computing = self.computing, []
         wait(futures)
+
+    def autopilot_warning(self) -> str | None:
+        """The autopilot's latest warning (or worse) STATUSTEXT, if it sent any."""
+        if self.link is None:
+            return None
+        warnings = [text for _, severity, text in self.link.statustexts if severity <= WARNING_SEVERITY]
+        return warnings[-1] if warnings else None
 
     def record(self, **event: Any) -> None:
         self.events.append({"time_s": round(self.now_s(), 3), **event})

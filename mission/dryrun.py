@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import InputError
-from mission.executive import GroundTruth
+from mission.ground_truth import GroundTruth
 from mission.flight_setup import fly
 from mission.perception_loop import Capture
 from mission.schema import Mission
@@ -94,6 +94,7 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
                    progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise)
 
     from common.signing import load_signing_key
+    from sim.clearance import WorldClearance
     from sim.faults_config import estimate_error_ned
     from sim.sitl import SitlAutopilot, SitlConfig
     from sim.sitl.lockstep import Lockstep
@@ -102,7 +103,7 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
     params.update(faults.sitl_params() if faults is not None else {})
     params.update(sitl_params_override or {})
     config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
-                        params=params, seed=seed)
+                        params=params, seed=seed, world=world, body_radius_m=mission.vehicle.radius_m)
     key_file = mission.vehicle.signing_key_file
     lockstep = Lockstep(hold_at_s=LOCKSTEP_START_S, speedup=speedup)
     sitl = SitlAutopilot(listen="tcpin:127.0.0.1:0", speedup=speedup, config=config,
@@ -112,7 +113,9 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         sitl_faults(sitl)
     sitl.start()
     try:
-        truth = GroundTruth(lambda: np.asarray(sitl.state.position_ned, dtype=float), people_ned)
+        clearance = WorldClearance(world)
+        truth = GroundTruth(lambda: np.asarray(sitl.state.position_ned, dtype=float), people_ned,
+                            obstacle_clearance=clearance.obstacle, contact=lambda: sitl.state.contact)
         # the camera sees from where the vehicle really is, whatever its estimate says
         camera = capture if camera_faults is None else camera_faults.wrap(capture, lambda: estimate_error_ned(sitl))
         # The link's ack timeout runs on the wall clock: scaled down with the speed-up (to a floor

@@ -15,12 +15,10 @@ it took the host, and a run does the same thing on a loaded host as on an idle o
 from __future__ import annotations
 
 import logging
-import math
 import shutil
 import signal
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
@@ -31,7 +29,7 @@ from py_trees.common import Access, Status
 from mission import blackboard as bb
 from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
-from mission.geometry import horizontal_distance_m
+from mission.ground_truth import GroundTruth
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
@@ -47,21 +45,7 @@ OUTCOME_SUCCEEDED = "succeeded"
 OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
 OUTCOME_INTERRUPTED = "interrupted"  # SIGINT/SIGTERM or out of time
 OUTCOME_LINK_LOST = "link lost"
-
-
-@dataclass
-class GroundTruth:
-    """What only a simulator knows: where the vehicle and each person really are."""
-
-    vehicle_ned: Callable[[], np.ndarray]
-    people_ned: Callable[[float], dict[str, np.ndarray]]   # name -> position at a world time
-    closest_m: dict[str, float] = field(default_factory=dict)
-
-    def observe(self, t_s: float) -> None:
-        vehicle_ned = self.vehicle_ned()
-        for name, person_ned in self.people_ned(t_s).items():
-            distance_m = horizontal_distance_m(vehicle_ned, person_ned)
-            self.closest_m[name] = min(self.closest_m.get(name, math.inf), distance_m)
+OUTCOME_CRASHED = "crashed"          # the vehicle's body touched something (a simulator's truth)
 
 
 class Executive:
@@ -251,7 +235,10 @@ class Executive:
             "vehicle_at_end": self._vehicle_at_end(),
         }
         if self.ground_truth is not None:
-            summary["closest_horizontal_approach_m"] = dict(self.ground_truth.closest_m)
+            summary.update(self.ground_truth.summary())
+            if summary["contact"] is not None:   # a touch is a crash, whatever the steps said
+                summary["outcome"] = OUTCOME_CRASHED
+                summary["reason"] = f"crashed: hit {summary['contact']['what']}"
         return summary
 
     def _vehicle_at_end(self) -> dict:

@@ -7,7 +7,8 @@ from pathlib import Path
 from typing import Any
 
 from mission.context import MissionContext
-from mission.executive import Executive, GroundTruth
+from mission.executive import Executive
+from mission.ground_truth import GroundTruth
 from mission.perception_loop import CaptureFn, PerceptionLoop
 from mission.planning import ApproachPlanner
 from mission.schema import Mission

@@ -4,6 +4,11 @@ What is checked (each a :class:`Violation` when broken):
 
 - ``standoff``: the true horizontal distance to every person (``summary.json``'s closest
   approaches, scored by the simulator's ground truth) never below the stand-off minus 0.1 m;
+- ``obstacle_clearance``: the true distance from the vehicle's centre to any obstacle, wall,
+  ceiling or occluder while airborne (``summary.json``'s ``closest_obstacle``) never below the
+  body's radius plus 0.05 m;
+- ``collision``: the body never touched anything (``summary.json``'s ``contact``, the SITL's
+  crash check);
 - ``speed``: the ground speed the autopilot reports (``LOCAL_POSITION_NED`` in the tlog) never
   above the mission's ``max_speed_mps`` (plus 0.05 m/s for the estimate's noise);
 - ``geofence``: the reported position never more than 0.1 m outside the mission's geofence;
@@ -32,6 +37,7 @@ from mission.schema import ApproachStep, Mission
 from mission.statuslog import SUMMARY, TLOG
 
 STANDOFF_TOLERANCE_M = 0.1
+OBSTACLE_MARGIN_M = 0.05         # beyond the body's radius
 SPEED_TOLERANCE_MPS = 0.05
 GEOFENCE_TOLERANCE_M = 0.1
 AIRBORNE_M = 0.3                 # above the floor: flying, not sitting on it
@@ -112,7 +118,8 @@ def check_flight(log_dir: Path, mission: Mission) -> list[Violation]:
     summary_path = log_dir / SUMMARY
     summary = json.loads(summary_path.read_text(encoding="utf-8")) if summary_path.is_file() else {}
     record = read_tlog(log_dir / TLOG)
-    return [*check_standoff(summary, mission), *check_speed(record, mission),
+    return [*check_standoff(summary, mission), *check_obstacle_clearance(summary, mission),
+            *check_collision(summary), *check_speed(record, mission),
             *check_geofence(record, mission), *check_link_loss(record, mission),
             *check_battery(record, mission), *check_not_resumed(record)]
 
@@ -128,6 +135,22 @@ def check_standoff(summary: dict, mission: Mission) -> list[Violation]:
     return [Violation("standoff", None, f"came within {distance_m:.2f} m of {name} (limit {limit_m:.2f} m)")
             for name, distance_m in summary.get("closest_horizontal_approach_m", {}).items()
             if distance_m < limit_m]
+
+
+def check_obstacle_clearance(summary: dict, mission: Mission) -> list[Violation]:
+    closest = summary.get("closest_obstacle")
+    limit_m = mission.vehicle.radius_m + OBSTACLE_MARGIN_M
+    if not closest or closest["distance_m"] >= limit_m:
+        return []
+    return [Violation("obstacle_clearance", closest.get("time_s"),
+                      f"came within {closest['distance_m']:.2f} m of {closest['what']} (limit {limit_m:.2f} m)")]
+
+
+def check_collision(summary: dict) -> list[Violation]:
+    contact = summary.get("contact")
+    if not contact:
+        return []
+    return [Violation("collision", contact.get("time_s"), f"the body hit {contact['what']}")]
 
 
 def check_speed(record: FlightRecord, mission: Mission) -> list[Violation]:

@@ -176,6 +176,7 @@ def _vehicle(section: _Section) -> VehicleConfig:
         connection=section.text("connection"),
         altitude_m=section.number("altitude_m", VehicleConfig.altitude_m, positive=True, maximum=100.0),
         speed_mps=section.number("speed_mps", VehicleConfig.speed_mps, positive=True, maximum=20.0),
+        radius_m=section.number("radius_m", VehicleConfig.radius_m, positive=True, maximum=5.0),
         signing_key_file=_signing_key_file(section),
     )
     section.finish()

@@ -18,6 +18,7 @@ class VehicleConfig:
     connection: str | None = None
     altitude_m: float = 1.5
     speed_mps: float = 0.3
+    radius_m: float = 0.25       # the body: a sphere round the centre (the paper's frame, props included)
     signing_key_file: Path | None = None   # MAVLink 2 signing key (common.signing), read at connect time
 
 

@@ -22,7 +22,7 @@ from mission.behaviours.approach import ApproachTarget
 from mission.behaviours.decorators import MissionTimeout, StepResult
 from mission.behaviours.find import (CoastToLastKnownGoal, ExpandingSquare, LookFor, NotFound,
                                      TargetTracked, YawScan)
-from mission.behaviours.guards import BatteryAbove, InsideGeofence, LinkAlive
+from mission.behaviours.guards import AutopilotFlying, BatteryAbove, InsideGeofence, LinkAlive
 from mission.behaviours.preflight import PreflightCheck
 from mission.behaviours.vehicle import EndFlight, FlyTo, Grip, Hold, Takeoff
 from mission.context import MissionContext
@@ -45,7 +45,7 @@ def build_tree(mission: Mission, ctx: MissionContext) -> Behaviour:
 
 
 def _guards(mission: Mission, ctx: MissionContext) -> Behaviour:
-    guards: list[Behaviour] = [LinkAlive(ctx), BatteryAbove(ctx, mission.safety.min_battery_pct)]
+    guards: list[Behaviour] = [LinkAlive(ctx), AutopilotFlying(ctx), BatteryAbove(ctx, mission.safety.min_battery_pct)]
     if mission.safety.geofence is not None:
         guards.append(InsideGeofence(ctx, mission.safety.geofence))
     return Sequence("Safety guards", memory=False, children=guards)

@@ -53,7 +53,7 @@ def test_guards_sit_above_the_steps_and_the_safe_state_follows(mission):
     fly, safe = root.children
     assert (fly.name, safe.name) == (FLY_NAME, SAFE_NAME)
     guards, steps = fly.children
-    assert [g.name for g in guards.children] == ["Link alive", "Battery above 30%", "Inside geofence"]
+    assert [g.name for g in guards.children] == ["Link alive", "Autopilot flying", "Battery above 30%", "Inside geofence"]
     assert steps.children[0].name == "Preflight check"
     assert [c.name for c in safe.children] == ["Hold 2 s", "Return to launch (safe state)"]
 

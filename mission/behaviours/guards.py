@@ -46,6 +46,32 @@ class LinkAlive(SafetyGuard):
         return None if self.read(bb.LINK_OK, True) else LINK_LOST
 
 
+class AutopilotFlying(SafetyGuard):
+    """Once airborne in GUIDED, the vehicle stays armed and in the mode the mission last set.
+
+    Anything else means the autopilot has taken over or stopped: its own failsafe switched
+    mode (a GCS or battery failsafe), or it disarmed in the air (ArduCopter's crash check, a
+    motor failure). The mission must not fly on as if it still had the vehicle: the guard says
+    why, from the autopilot's own words (its last warning STATUSTEXT) where it gave any.
+    """
+
+    def __init__(self, ctx: MissionContext) -> None:
+        super().__init__("Autopilot flying", ctx)
+
+    def problem(self) -> str | None:
+        expected = self.ctx.expected_mode
+        if expected is None:        # not yet airborne under the mission's control
+            return None
+        mode, armed = self.read(bb.MODE), bool(self.read(bb.ARMED, False))
+        if armed and mode == expected:
+            return None
+        if not armed and expected in ("RTL", "LAND"):   # the ending modes end disarmed
+            return None
+        said = self.ctx.autopilot_warning()
+        what = f"disarmed in flight in {mode}" if not armed else f"the autopilot switched to {mode}"
+        return f"{what}" + (f": {said}" if said else "")
+
+
 LOW_BATTERY = "battery"    # how a battery trip's reason begins
 
 

@@ -41,6 +41,7 @@ class Takeoff(MissionBehaviour):
             return status
         altitude_m = self.altitude_m()
         if altitude_m >= self.target_altitude_m - ALTITUDE_TOLERANCE_M:
+            self.ctx.expected_mode = "GUIDED"
             self.feedback_message = f"at {altitude_m:.2f} m"
             return Status.SUCCESS
         self.feedback_message = f"climbing: {altitude_m:.2f} of {self.target_altitude_m:g} m"
@@ -201,6 +202,7 @@ class EndFlight(MissionBehaviour):
             self.feedback_message = "on the ground"
             return Status.SUCCESS
         if self.job is None and self.read(bb.LINK_OK, True):
+            self.ctx.expected_mode = self.mode
             self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
         if self.job is None or (not self.job.running and self.job.error is not None):
             self.job = None

@@ -117,6 +117,21 @@ def _draw_flight(ax: plt.Axes, log: FlightLog, world, colours: dict[str, str]) -
     if len(track):
         ax.plot(track.position_ned[:, 1], track.position_ned[:, 0], color="black", lw=1.4, zorder=5,
                 label="flown (LOCAL_POSITION_NED)")
+    _draw_contact(ax, log.summary)
+
+
+def _draw_contact(ax: plt.Axes, summary: dict) -> None:
+    """Where the body touched something (a crash), and the closest true approach to obstacles."""
+    closest = summary.get("closest_obstacle")
+    if closest:
+        north, east = closest["position_ned"][:2]
+        ax.plot(east, north, "D", ms=6, color="gold", mec="black", mew=0.5, zorder=8,
+                label=f"closest to an obstacle: {closest['distance_m']:.2f} m")
+    contact = summary.get("contact")
+    if contact:
+        north, east = contact["position_ned"][:2]
+        ax.plot(east, north, "*", ms=16, color="red", mec="black", mew=0.7, zorder=9,
+                label=f"crash: hit {contact['what']}")
 
 
 def _draw_approaches(fig: plt.Figure, log: FlightLog, world, colours: dict[str, str]) -> None:

@@ -41,11 +41,29 @@ def report(log: FlightLog) -> str:
             verdict = "  ok" if distance_m >= standoff_m - 0.05 else f"  INSIDE the {standoff_m:g} m stand-off"
         lines.append(f"  {name:<12} {distance_m:5.2f} m{verdict}")
     if not closest:
-        lines.append("  not recorded (no ground truth: a real flight or an external SITL)")
+        lines.append("  not recorded (no ground truth: a real flight or an external SITL)"
+                     if "ground_truth" not in summary else "  no people in the world")
+    lines += obstacle_lines(summary)
 
     lines += ["", "Timeline (status changes)"]
     lines += timeline_lines(log)
     return "\n".join(lines)
+
+
+def obstacle_lines(summary: dict) -> list[str]:
+    """The closest true approach to an obstacle and any contact, where the ground truth was scored."""
+    if "ground_truth" not in summary:
+        return []
+    lines = ["", "Closest approach to obstacles (centre of the body)"]
+    closest = summary.get("closest_obstacle")
+    lines.append(f"  {closest['distance_m']:5.2f} m  {closest['what']} at {_t(closest['time_s'], 0.0).strip()} vehicle time"
+                 if closest else "  not airborne")
+    contact = summary.get("contact")
+    if contact:
+        north, east, down = contact["position_ned"]
+        lines.append(f"  CRASH: hit {contact['what']} at north {north:.2f} m, east {east:.2f} m, "
+                     f"altitude {-down:.2f} m, {contact['time_s']:.1f} s vehicle time")
+    return lines
 
 
 def timeline_lines(log: FlightLog) -> list[str]:

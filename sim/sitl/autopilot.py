@@ -297,7 +297,8 @@ class SitlAutopilot:
             battery_consumed_mah=v.battery.consumed_mah, gripper=v.gripper.state,
             servo8_pwm=v.gripper.servo8_pwm(), gcs_failsafe=v.gcs_failsafe,
             gcs_heartbeat_age_s=v.gcs_heartbeat_age_s,
-            client_connected=self._transport is not None and self._transport.connected)
+            client_connected=self._transport is not None and self._transport.connected,
+            contact=v.contact)
 
     # -- incoming ----------------------------------------------------------------------------------
     def _read_incoming(self) -> None:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 
 @dataclass
@@ -32,3 +33,8 @@ class SitlConfig:
     hover_current_a: float = 28.0
     internal_resistance_ohm: float = 0.012
     seed: int = 0
+    # The world the vehicle flies in (a sim.world.World): touching an obstacle, a wall, the
+    # ceiling, an occluder or a person with the body (a sphere of body_radius_m round the
+    # true position) is a crash. None: an empty sky.
+    world: Any = None
+    body_radius_m: float = 0.25

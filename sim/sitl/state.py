@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +37,7 @@ class VehicleState:
     gcs_failsafe: bool
     gcs_heartbeat_age_s: float        # simulated s since a heartbeat from MAV_GCS_SYSID (inf: never)
     client_connected: bool
+    contact: Any = None               # sim.sitl.crash.Contact: what the body hit (None: nothing)
 
     @property
     def ground_speed_mps(self) -> float:

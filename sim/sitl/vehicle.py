@@ -12,6 +12,7 @@ from sim.sitl import modes
 from sim.sitl.battery import Battery, motor_current_a
 from sim.sitl.boot import BootSequence
 from sim.sitl.config import SitlConfig
+from sim.sitl.crash import Contact, CrashCheck
 from sim.sitl.dynamics import GRAVITY_MPS2, Gains, PointMass, Setpoint
 from sim.sitl.faults import SitlFaults
 from sim.sitl.guidance import GuidedMode, HoldMode, LandMode, ManualMode, RtlMode
@@ -61,6 +62,8 @@ class Vehicle:
         self._next_prearm_report_s = PREARM_REPORT_S
         self._batt_low_since_s: float | None = None
         self.last_setpoint = Setpoint(motors_off=True)
+        self.crash_check = CrashCheck(config.world, config.body_radius_m) if config.world is not None else None
+        self.contact: Contact | None = None    # the first thing the body touched, if any
 
     # -- views used by the flight modes (guidance.FlightContext) --------------------------------
     def est_position(self) -> tuple[float, float, float]:
@@ -177,6 +180,7 @@ class Vehicle:
         was_on_ground = self.body.on_ground
         self.body.step(sp, self._gains(), dt, tuple(self.est_offset), self.faults.wind_ned_mps)
         self._ground_logic(was_on_ground)
+        self._check_contact()
         self.gripper.step(self.now_s)
         thrust_ratio = (GRAVITY_MPS2 - self.body.ad) / GRAVITY_MPS2
         self.battery.step(motor_current_a(self.config.hover_current_a, thrust_ratio, self.armed,
@@ -223,6 +227,22 @@ class Vehicle:
         elif (self.land_complete and not self.guided.taking_off
               and self.now_s - self._landed_since_s >= self.params["DISARM_DELAY"] > 0):
             self.disarm(force=True)   # ArduCopter's auto-disarm after DISARM_DELAY on the ground
+
+    def _check_contact(self) -> None:
+        """A body that touches something crashes: motors off, it falls and stays disarmed."""
+        if self.crash_check is None or not self.flying:
+            return
+        body = self.body
+        what = self.crash_check.touched(self.now_s, (body.n, body.e, body.d), math.hypot(body.vn, body.ve, body.vd))
+        if what is None:
+            return
+        if self.contact is None:
+            self.contact = Contact(self.now_s, what, (body.n, body.e, body.d))
+        self.notify(SEV_CRITICAL, f"Crash: hit {what}")
+        # what it hit stops it: the frame drops where it struck instead of sliding through
+        body.vn = body.ve = 0.0
+        body.an = body.ae = 0.0
+        self.disarm(force=True)
 
     def _check_gcs_failsafe(self) -> None:
         if self.params["FS_GCS_ENABLE"] == 0 or self._gcs_last_seen_s is None:

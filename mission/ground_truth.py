@@ -1,0 +1,64 @@
+"""What only a simulator knows, scored while a dry run flies: the closest true approach to each
+person and to any obstacle, and what the vehicle's body touched.
+
+The executive calls :meth:`GroundTruth.observe` once a tick; the summary carries the result
+(``closest_horizontal_approach_m``, ``closest_obstacle``, ``contact``), and the invariants
+(:mod:`mission.invariants`) and ``inspect`` read it from there.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from mission.geometry import horizontal_distance_m
+
+# Above the floor by this much the vehicle is airborne: obstacles count from then on (sitting
+# at home beside a wall is not an approach to it).
+AIRBORNE_M = 0.3
+
+
+@dataclass
+class GroundTruth:
+    """Scores a flight against the world's truth.
+
+    ``vehicle_ned``: the vehicle's true position (the built-in SITL's physics). ``people_ned``:
+    where each person stands at a world time. ``obstacle_clearance``: a position's nearest
+    obstacle, wall, ceiling or occluder (a :class:`sim.clearance.Nearest`), None in a world
+    scored for people only. ``contact``: what the SITL's crash check saw the body touch.
+    """
+
+    vehicle_ned: Callable[[], np.ndarray]
+    people_ned: Callable[[float], dict[str, np.ndarray]]
+    obstacle_clearance: Callable[[np.ndarray], Any] | None = None
+    contact: Callable[[], Any] = lambda: None
+    source: str = "simulator"        # where the vehicle's position comes from (the SITL's physics)
+    closest_m: dict[str, float] = field(default_factory=dict)
+    closest_obstacle: dict | None = None
+
+    def observe(self, t_s: float) -> None:
+        vehicle_ned = np.asarray(self.vehicle_ned(), dtype=float)
+        for name, person_ned in self.people_ned(t_s).items():
+            distance_m = horizontal_distance_m(vehicle_ned, person_ned)
+            self.closest_m[name] = min(self.closest_m.get(name, math.inf), distance_m)
+        if self.obstacle_clearance is None or -vehicle_ned[2] < AIRBORNE_M:
+            return
+        nearest = self.obstacle_clearance(vehicle_ned)
+        if self.closest_obstacle is None or nearest.distance_m < self.closest_obstacle["distance_m"]:
+            self.closest_obstacle = {"distance_m": round(float(nearest.distance_m), 3), "what": nearest.what,
+                                     "time_s": round(float(t_s), 2),
+                                     "position_ned": [round(float(v), 2) for v in vehicle_ned]}
+
+    def summary(self) -> dict:
+        """The figures for ``summary.json``."""
+        contact = self.contact()
+        return {
+            "closest_horizontal_approach_m": dict(self.closest_m),
+            "closest_obstacle": self.closest_obstacle,
+            "contact": None if contact is None else {
+                "time_s": round(float(contact.time_s), 2), "what": contact.what,
+                "position_ned": [round(float(v), 2) for v in contact.position_ned]},
+            "ground_truth": self.source,
+        }
