@@ -14,6 +14,12 @@ vehicle at or under ``speed_mps``:
 - one step never covers more than two stream periods of vehicle time, so a stream that falls
   behind a fast clock slows the carrot instead of letting it jump.
 
+Flown ``face_along`` (a forward camera looking where the vehicle goes), the carrot also waits
+for the heading: it slows once the vehicle's yaw is more than ``look_slowdown_rad[0]`` off the
+path's direction and stops at ``look_slowdown_rad[1]``, so at a corner the vehicle turns to look
+down the next leg before it flies it, and never moves far in a direction its camera has not
+looked at.
+
 The stream rate is ``rate_hz`` per second of vehicle time (and at least per wall second), so a
 SITL at 10x still sees ``rate_hz`` setpoints per simulated second. Without a thread of its own
 (``threaded=False``) the owner calls :meth:`PathStreamer.step` at ``rate_hz`` of vehicle time:
@@ -23,6 +29,7 @@ simulated time.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from typing import Protocol, Sequence
@@ -54,7 +61,8 @@ class PathStreamer:
 
     def __init__(self, link: _Link, rate_hz: float = 10.0, *, lead_m: float = 0.5,
                  accel_mps2: float = 1.0, lag_gain_per_s: float = 1.0, arrive_radius_m: float = 0.3,
-                 velocity_feedforward: bool = True, threaded: bool = True) -> None:
+                 velocity_feedforward: bool = True, threaded: bool = True,
+                 look_slowdown_rad: tuple[float, float] = (math.radians(20.0), math.radians(45.0))) -> None:
         if rate_hz < MIN_RATE_HZ:
             raise ValueError(f"rate_hz must be at least {MIN_RATE_HZ:g} (ArduCopter GUIDED expects a stream)")
         self.link = link
@@ -65,6 +73,7 @@ class PathStreamer:
         self.arrive_radius_m = arrive_radius_m
         self.velocity_feedforward = velocity_feedforward
         self.threaded = threaded
+        self.look_slowdown_rad = look_slowdown_rad
         self._lock = threading.Lock()
         self._path: Polyline | None = None
         self._speed_mps = 0.0
@@ -119,8 +128,8 @@ class PathStreamer:
             raise VehicleError("cannot goto: no position estimate yet")
         self.fly_path(np.vstack([here_ned, np.asarray(position_ned, dtype=float)]), speed_mps, yaw_rad)
 
-    def stop(self) -> None:
-        """Stop streaming and hold at the vehicle's current position."""
+    def stop(self, hold: bool = True) -> None:
+        """Stop streaming and (``hold``) send one setpoint at the vehicle's current position."""
         thread = self._thread
         if thread is not None:
             self._stop.set()
@@ -128,7 +137,8 @@ class PathStreamer:
             self._thread = None
         with self._lock:
             self._path = None
-        self.link.hold()
+        if hold:
+            self.link.hold()
 
     # --- state ----------------------------------------------------------------------------------
 
@@ -197,6 +207,15 @@ class PathStreamer:
             carrot_ned, yaw_rad=yaw_rad, velocity_ned=velocity_ned if self.velocity_feedforward else None)
         return clock_rate
 
+    def _look_factor(self, direction_ned: np.ndarray, yaw_rad: float) -> float:
+        """1 while the camera looks along ``direction_ned``, down to 0 as the heading error grows
+        from ``look_slowdown_rad[0]`` to ``look_slowdown_rad[1]``."""
+        if np.linalg.norm(direction_ned[:2]) < 1e-6 or not np.isfinite(yaw_rad):
+            return 1.0
+        error_rad = abs((math.atan2(direction_ned[1], direction_ned[0]) - yaw_rad + math.pi) % (2 * math.pi) - math.pi)
+        start_rad, stop_rad = self.look_slowdown_rad
+        return float(np.clip((stop_rad - error_rad) / max(stop_rad - start_rad, 1e-6), 0.0, 1.0))
+
     def _advance(self, path: Polyline, telemetry: Telemetry) -> np.ndarray:
         """Move the carrot for the vehicle time since the last tick; returns its velocity."""
         now_s = telemetry.vehicle_time_s
@@ -222,6 +241,8 @@ class PathStreamer:
         # feed-forward; taking that much off the carrot's speed keeps the sum at speed_mps.
         lag_m = max(0.0, self._carrot_s - self._vehicle_s)
         wanted_mps = min(wanted_mps, max(0.0, self._speed_mps - self.lag_gain_per_s * lag_m))
+        if self._face_along:
+            wanted_mps *= self._look_factor(path.direction_at(self._carrot_s), telemetry.yaw_rad)
         speed_mps = min(wanted_mps, self._carrot_speed_mps + self.accel_mps2 * dt_s)
         previous_s = self._carrot_s
         self._carrot_s = max(previous_s, min(previous_s + speed_mps * dt_s, self._vehicle_s + self.lead_m,

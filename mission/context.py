@@ -91,7 +91,9 @@ class MissionContext:
     mission: Mission
     link: Any = None               # flight.link.VehicleLink
     streamer: Any = None           # flight.setpoints.PathStreamer
-    planner: Any = None            # planner.api.Planner
+    planner: Any = None            # mission.planning.ApproachPlanner
+    obstacle_map: Any = None       # perception.obstacle_map.ObstacleMap: what the depth has shown
+    navigator: Any = None          # mission.navigation.navigator.Navigator: flies every leg
     clock: MissionClock | SimulatedClock | None = None
     latest_frame: Frame | None = None
     # (time, [north, east]) of everyone the camera saw lately, whoever the mission looks for
@@ -101,9 +103,10 @@ class MissionContext:
     events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
     # Computations started this tick (plans): a lockstep dry run finishes them before its clock moves.
     computing: list[Future] = field(default_factory=list)
-    # The mode the mission last put the vehicle in, once airborne (None before take-off): the
-    # autopilot leaving it on its own is a failsafe or a crash (behaviours.guards.AutopilotFlying).
-    expected_mode: str | None = None
+    # The modes the mission has the vehicle in, once airborne (none before take-off; two while
+    # a change it commanded goes through): the autopilot leaving them on its own is a failsafe
+    # or a crash (behaviours.guards.AutopilotFlying).
+    expected_modes: tuple[str, ...] = ()
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0
@@ -122,11 +125,12 @@ class MissionContext:
                 if any(other_t != t and np.linalg.norm(other - ne) < SAME_PLACE_M for other_t, other in recent)]
 
     def stop_flying(self) -> None:
-        """Stop streaming the path and hold; never raises (it runs while things go wrong)."""
+        """Stop streaming the path and hold (in the air); never raises (it runs while things go wrong)."""
         if self.streamer is None:
             return
         try:
-            self.streamer.stop()
+            # on the ground a hold setpoint means nothing, and a link gone quiet takes nothing
+            self.streamer.stop(hold=self.link is None or (bool(self.link.telemetry.armed) and not self.link.link_lost))
         except Exception as error:  # a dead link cannot take the hold setpoint: the failsafe will act
             logging.getLogger(__name__).warning("could not hold: %s", error)
 

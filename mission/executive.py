@@ -192,6 +192,8 @@ class Executive:
             return
         self.ctx.latest_frame = result.frame
         self.ctx.saw_people(result.frame.time_s, result.people_ne)
+        if result.map_update is not None and self.ctx.obstacle_map is not None:
+            self.ctx.obstacle_map.apply(result.map_update)
         writer.set(bb.DETECTIONS, result.detections)
         for role, target in result.targets.items():
             key = bb.target_key(role)

@@ -10,15 +10,28 @@ from mission.context import MissionContext
 from mission.executive import Executive
 from mission.ground_truth import GroundTruth
 from mission.perception_loop import CaptureFn, PerceptionLoop
+from mission.navigation.navigator import Navigator
 from mission.planning import ApproachPlanner
 from mission.schema import Mission
 from mission.statuslog import TLOG
 from perception.camera import CameraIntrinsics
+from perception.obstacle_map import ObstacleMap
 
 log = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT_S = 30.0
+UNFENCED_MAP_M = 40.0     # an unfenced flight maps this far round its start (0.1 m cells: 640,000 of them)
 POSITION_TIMEOUT_S = 60.0
+
+
+def map_bounds_ne(mission: Mission, start_ned) -> tuple[float, float, float, float]:
+    """The obstacle map's (north_min, north_max, east_min, east_max): the geofence and a metre
+    round it, or without one ``UNFENCED_MAP_M`` round where the vehicle starts."""
+    fence = mission.safety.geofence
+    if fence is not None:
+        return fence.north_min_m - 1.0, fence.north_max_m + 1.0, fence.east_min_m - 1.0, fence.east_max_m + 1.0
+    north, east = float(start_ned[0]), float(start_ned[1])
+    return north - UNFENCED_MAP_M, north + UNFENCED_MAP_M, east - UNFENCED_MAP_M, east + UNFENCED_MAP_M
 
 
 def make_detector(mission: Mission, seed: int, oracle_noise: Any = None) -> Any:
@@ -63,10 +76,13 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
         # in lockstep the executive sends each setpoint in its tick, at a known simulated time
         ctx.streamer = PathStreamer(link, threaded=lockstep is None)
         ctx.planner = ApproachPlanner(mission.planner.kind, intrinsics, sampling_steps=mission.planner.sampling_steps)
+        ctx.obstacle_map = ObstacleMap(map_bounds_ne(mission, link.telemetry.position_ned), mission.vehicle.altitude_m)
+        ctx.navigator = Navigator(ctx)
         perception = PerceptionLoop(capture, make_detector(mission, seed, oracle_noise), intrinsics,
                                     confidence_min=mission.perception.confidence_min,
                                     coast_s=mission.perception.coast_s,
-                                    match_radius_m=mission.perception.match_radius_m)
+                                    match_radius_m=mission.perception.match_radius_m,
+                                    obstacle_map=ctx.obstacle_map)
         executive = Executive(ctx, log_dir, perception=perception, ground_truth=ground_truth,
                               progress=progress, max_duration_s=max_duration_s, lockstep=lockstep)
         return executive.run()

@@ -20,6 +20,7 @@ import numpy as np
 
 from mission.context import Frame
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from perception.obstacle_map import ObstacleMap
 from perception.target import GoalConfig, estimate_goal, select_target
 from perception.tracker import GoalTracker, TrackerConfig
 
@@ -68,15 +69,17 @@ class PerceptionResult:
     targets: dict[str, dict]      # role -> {"state", "goal_ned", "last_seen_s"}
     detections: int
     people_ne: list[list[float]] = field(default_factory=list)   # where everyone detected stands
+    map_update: Any = None        # perception.obstacle_map.MapUpdate: what the frame's depth shows
 
 
 class PerceptionLoop:
     def __init__(self, capture: CaptureFn, detector: Any, intrinsics: CameraIntrinsics, *,
                  mount: CameraMount = CameraMount(), confidence_min: float = 0.4,
                  coast_s: float = 8.0, match_radius_m: float = 4.0,
-                 frame_rate_hz: float = FRAME_RATE_HZ) -> None:
+                 frame_rate_hz: float = FRAME_RATE_HZ, obstacle_map: ObstacleMap | None = None) -> None:
         self.capture = capture
         self.detector = detector
+        self.obstacle_map = obstacle_map
         self.intrinsics = intrinsics
         self.mount = mount
         self.confidence_min = confidence_min
@@ -140,8 +143,11 @@ class PerceptionLoop:
         self.frames += 1
         people_ne = [estimate.goal_ne.tolist() for estimate in
                      (estimate_goal(d, frame.depth_m, self.intrinsics, pose) for d in detections) if estimate is not None]
+        # what the depth shows of the way ahead, worked out here; the tick folds it into the map
+        map_update = (self.obstacle_map.observe(frame.depth_m, self.intrinsics, pose, t_s)
+                      if self.obstacle_map is not None and frame.depth_m is not None and not frame_blind(frame) else None)
         return PerceptionResult(frame, {role: self._target_state(role, t_s) for role in self.trackers},
-                                len(detections), people_ne)
+                                len(detections), people_ne, map_update)
 
     def _track(self, look_for: dict, detections: list, frame: Frame) -> None:
         role = look_for["role"]

@@ -6,7 +6,7 @@ Every mission gets the same frame around its steps, whether the file asks for it
     ├── Fly the mission           Sequence (no memory): guards re-checked on every tick
     │   ├── Safety guards         link alive, battery above minimum, inside the geofence
     │   └── Steps                 Sequence (memory): preflight check, then each step's subtree
-    └── Safe state                hold, then RTL or land
+    └── Safe state                hold, then home on a planned route and land (or land there)
 
 A guard that fails latches, so the mission is preempted into the safe state once; a step that
 fails ends in the safe state too. Each step's subtree is wrapped in a :class:`StepResult`
@@ -24,7 +24,7 @@ from mission.behaviours.find import (CoastToLastKnownGoal, ExpandingSquare, Look
                                      TargetTracked, YawScan)
 from mission.behaviours.guards import AutopilotFlying, BatteryAbove, InsideGeofence, LinkAlive
 from mission.behaviours.preflight import PreflightCheck
-from mission.behaviours.vehicle import EndFlight, FlyTo, Grip, Hold, Takeoff
+from mission.behaviours.vehicle import EndFlight, FlyTo, Grip, Hold, ReturnHome, Takeoff
 from mission.context import MissionContext
 from mission.schema import (ApproachStep, FindStep, GotoStep, GripStep, HoldStep, LandStep, Mission,
                             RtlStep, Step, TakeoffStep)
@@ -52,11 +52,19 @@ def _guards(mission: Mission, ctx: MissionContext) -> Behaviour:
 
 
 def _safe_state(mission: Mission, ctx: MissionContext) -> Behaviour:
-    mode = "RTL" if mission.safety.on_fault == "rtl" else "LAND"
+    """Hold, then home on a planned route and land there (``on_fault: rtl``) or land where it is
+    (``land``). A return that finds no way home, or cannot fly (the link down, the autopilot in
+    a failsafe of its own), gives way to LAND where the vehicle is: the autopilot's own RTL
+    flies a straight line at RTL_ALT, through whatever stands in it, and is left for when the
+    link is gone (its GCS failsafe)."""
+    hold = Hold(ctx, mission.safety.hold_s, only_if_armed=True, fence=mission.safety.geofence)
+    land_here = EndFlight(ctx, "LAND", name="Land (safe state)")
+    if mission.safety.on_fault != "rtl":
+        return Sequence(SAFE_NAME, memory=True, children=[hold, land_here])
+    home = Sequence("Home and land (safe state)", memory=True, children=[
+        ReturnHome(ctx, "Fly home (safe state)"), EndFlight(ctx, "LAND", name="Land at home (safe state)")])
     return Sequence(SAFE_NAME, memory=True, children=[
-        Hold(ctx, mission.safety.hold_s, only_if_armed=True, fence=mission.safety.geofence),
-        EndFlight(ctx, mode, name="Return to launch (safe state)" if mode == "RTL" else "Land (safe state)"),
-    ])
+        hold, Selector("Leave safely", memory=True, children=[home, land_here])])
 
 
 def _step_subtree(step: Step, mission: Mission, ctx: MissionContext) -> Behaviour:
@@ -84,7 +92,8 @@ def _step_subtree(step: Step, mission: Mission, ctx: MissionContext) -> Behaviou
     if isinstance(step, LandStep):
         return EndFlight(ctx, "LAND")
     if isinstance(step, RtlStep):
-        return EndFlight(ctx, "RTL")
+        return Sequence("Return to launch", memory=True, children=[
+            ReturnHome(ctx), EndFlight(ctx, "LAND", name="Land at home")])
     raise TypeError(f"no subtree for {step!r}")
 
 

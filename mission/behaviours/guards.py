@@ -59,13 +59,13 @@ class AutopilotFlying(SafetyGuard):
         super().__init__("Autopilot flying", ctx)
 
     def problem(self) -> str | None:
-        expected = self.ctx.expected_mode
-        if expected is None:        # not yet airborne under the mission's control
+        expected = self.ctx.expected_modes
+        if not expected:            # not yet airborne under the mission's control
             return None
         mode, armed = self.read(bb.MODE), bool(self.read(bb.ARMED, False))
-        if armed and mode == expected:
+        if armed and mode in expected:
             return None
-        if not armed and expected in ("RTL", "LAND"):   # the ending modes end disarmed
+        if not armed and any(m in ("RTL", "LAND") for m in expected):   # the ending modes end disarmed
             return None
         said = self.ctx.autopilot_warning()
         what = f"disarmed in flight in {mode}" if not armed else f"the autopilot switched to {mode}"

@@ -9,13 +9,13 @@ from mission.behaviours.base import Job, MissionBehaviour
 from mission.behaviours.guards import low_battery
 from mission.context import MissionContext
 from mission.schema import Geofence
-from mission.geometry import clip_to_fence, continue_from, detour_around
+from mission.geometry import clip_to_fence
+from mission.navigation.navigator import Leg, NavState
 
 ALTITUDE_TOLERANCE_M = 0.1
-ARRIVAL_TOLERANCE_M = 0.35  # the streamer calls a path done within 0.3 m
-# A leg passes people at the stand-off plus this (the streamer's overshoot, the estimate's noise).
-PEOPLE_CLEARANCE_M = 0.5
-SAME_PERSON_M = 0.7         # sightings this close together are one person (already gone round)
+# A site the clearance keeps the vehicle from is flown to the nearest point it allows within this.
+SITE_TOLERANCE_M = 1.0
+HOME_TOLERANCE_M = 0.5
 
 
 class Takeoff(MissionBehaviour):
@@ -41,7 +41,7 @@ class Takeoff(MissionBehaviour):
             return status
         altitude_m = self.altitude_m()
         if altitude_m >= self.target_altitude_m - ALTITUDE_TOLERANCE_M:
-            self.ctx.expected_mode = "GUIDED"
+            self.ctx.expected_modes = ("GUIDED",)
             self.feedback_message = f"at {altitude_m:.2f} m"
             return Status.SUCCESS
         self.feedback_message = f"climbing: {altitude_m:.2f} of {self.target_altitude_m:g} m"
@@ -49,65 +49,103 @@ class Takeoff(MissionBehaviour):
 
 
 class FlyTo(MissionBehaviour):
-    """Fly through ``via_ne`` to a site at the mission altitude, streaming setpoints, facing
-    along each leg.
+    """Fly to a site at the mission altitude, through the ``via`` points if the mission gives any
+    (hints: one the navigator finds no way to is skipped), each leg planned round what the
+    camera has shown and flown facing along it (:mod:`mission.navigation.navigator`).
 
-    The legs are flown on the vehicle's position estimate, which drifts (metres, over a long
-    flight), and people stand where they like: anyone the camera sees near the path ahead
-    bends it round them at the stand-off plus ``PEOPLE_CLEARANCE_M`` (a site too near someone
-    is flown to that circle, not into it).
+    A site in or beside an obstacle is flown to the nearest point the clearance allows, within
+    ``SITE_TOLERANCE_M``; a site on the fence line to the fence less its margin.
     """
 
     def __init__(self, ctx: MissionContext, site: str, site_ne: tuple[float, float],
                  via_ne: tuple[tuple[float, float], ...] = ()) -> None:
         super().__init__(f"Fly to {site}", ctx)
+        self.site = site
         self.site_ne = np.asarray(site_ne, dtype=float)
-        self.goal_ne = self.site_ne
         self.via_ne = via_ne
+        self.points_ne: list[np.ndarray] = []
+        self.leg = 0
 
     def initialise(self) -> None:
-        down_m = -self.ctx.mission.vehicle.altitude_m
-        ahead_ned = [np.array([n, e, down_m]) for n, e in self.via_ne]
-        ahead_ned.append(np.array([self.site_ne[0], self.site_ne[1], down_m]))
-        # a site or waypoint on the fence line is flown to the fence less its margin
-        ahead_ned = clip_to_fence(np.array(ahead_ned), self.ctx.mission.safety.geofence)
-        self.avoided_ne: list[np.ndarray] = []
-        self._fly(np.vstack([self.position_ned(), ahead_ned]))
+        points_ne = np.array([*self.via_ne, self.site_ne], dtype=float).reshape(-1, 2)
+        self.points_ne = list(clip_to_fence(points_ne, self.ctx.mission.safety.geofence))
+        self.leg = 0
+        self._begin_leg()
 
-    def _fly(self, points_ned: np.ndarray) -> None:
-        self.points_ned = points_ned
-        self.goal_ne = points_ned[-1, :2]
-        # facing along each leg: the camera looks ahead, and on arrival the way the site was approached
-        self.ctx.streamer.fly_path(points_ned, self.ctx.mission.vehicle.speed_mps, face_along=True)
-
-    def _keep_clear_of_people(self) -> None:
-        radius_m = self.ctx.mission.safety.standoff_m + PEOPLE_CLEARANCE_M
-        for person_ne in self.ctx.people_near_ne(self.now_s()):
-            if any(np.linalg.norm(person_ne - ne) < SAME_PERSON_M for ne in self.avoided_ne):
-                continue
-            ahead_ned = continue_from(self.position_ned(), self.points_ned)
-            bent_ned = detour_around(ahead_ned, person_ne, radius_m)
-            if bent_ned is None:
-                continue
-            self.avoided_ne.append(person_ne)
-            self.ctx.record(event="detour", step=self.name, person_ne=[round(float(v), 2) for v in person_ne])
-            self._fly(clip_to_fence(bent_ned, self.ctx.mission.safety.geofence))
+    def _begin_leg(self) -> None:
+        last = self.leg == len(self.points_ne) - 1
+        label = self.site if last else f"via point {self.leg + 1} to {self.site}"
+        self.ctx.navigator.begin(Leg(tuple(float(v) for v in self.points_ne[self.leg]), label, SITE_TOLERANCE_M))
 
     def update(self) -> Status:
-        self._keep_clear_of_people()
-        done, remaining_m = self.ctx.streamer.progress
-        distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.goal_ne))
-        if done and distance_m < ARRIVAL_TOLERANCE_M:
-            self.feedback_message = f"arrived ({distance_m:.2f} m)"
-            return Status.SUCCESS
-        if done:   # the path ended short of the site (a detour's): fly straight on to it
-            self._fly(np.vstack([self.position_ned(), self.points_ned[-1]]))
-        self.feedback_message = f"{distance_m:.1f} m to go"
+        status = self.ctx.navigator.update()
+        last = self.leg == len(self.points_ne) - 1
+        if status.state == NavState.BLOCKED and not last:
+            self.ctx.record(event="via skipped", step=self.name, message=status.message)
+        if status.done and (status.state == NavState.ARRIVED or not last):
+            if last:
+                self.feedback_message = status.message
+                return Status.SUCCESS
+            self.leg += 1
+            self._begin_leg()
+            status = self.ctx.navigator.update()
+        if status.state == NavState.BLOCKED:
+            self.feedback_message = status.message
+            return Status.FAILURE
+        distance_m = float(np.linalg.norm(self.position_ned()[:2] - self.site_ne))
+        self.feedback_message = f"{distance_m:.1f} m to go: {status.message}"
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:  # preempted: do not leave a path streaming
-            self.ctx.stop_flying()
+            self.ctx.navigator.halt()
+
+
+class ReturnHome(MissionBehaviour):
+    """Fly home (where the autopilot armed) on a planned route at the mission speed, as ``FlyTo``
+    flies to a site; a landing at home follows in the tree.
+
+    It does not move a vehicle the mission no longer flies: on the ground it has nothing to do,
+    and with the link down, or the autopilot in a mode of its own (a failsafe's RTL), it fails at
+    once so that the tree's last resort (the autopilot's RTL or LAND) takes over.
+    """
+
+    def __init__(self, ctx: MissionContext, name: str = "Fly home") -> None:
+        super().__init__(name, ctx)
+        self.on_ground = False
+
+    def initialise(self) -> None:
+        self.on_ground = not self.read(bb.ARMED, False)
+        if self.on_ground or not self._flying_guided():
+            return
+        home_ned = self.ctx.link.telemetry.home_ned
+        home_ne = home_ned[:2] if home_ned is not None else self.ctx.mission.sites_ne.get("home")
+        if home_ne is None:
+            return
+        home_ne = clip_to_fence(np.asarray(home_ne, dtype=float), self.ctx.mission.safety.geofence)
+        self.ctx.navigator.begin(Leg((float(home_ne[0]), float(home_ne[1])), "home", HOME_TOLERANCE_M))
+
+    def _flying_guided(self) -> bool:
+        return bool(self.read(bb.LINK_OK, True)) and self.read(bb.MODE) == "GUIDED"
+
+    def update(self) -> Status:
+        if self.on_ground:
+            self.feedback_message = "on the ground"
+            return Status.SUCCESS
+        if not self._flying_guided():
+            self.ctx.navigator.halt()
+            self.feedback_message = (f"the autopilot flies ({self.read(bb.MODE)})" if self.read(bb.LINK_OK, True)
+                                     else "link down: left to the autopilot")
+            return Status.FAILURE
+        status = self.ctx.navigator.update()
+        self.feedback_message = status.message
+        if status.state == NavState.ARRIVED:
+            return Status.SUCCESS
+        return Status.FAILURE if status.state == NavState.BLOCKED else Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.navigator.halt()
 
 
 class Hold(MissionBehaviour):
@@ -202,7 +240,7 @@ class EndFlight(MissionBehaviour):
             self.feedback_message = "on the ground"
             return Status.SUCCESS
         if self.job is None and self.read(bb.LINK_OK, True):
-            self.ctx.expected_mode = self.mode
+            self.ctx.expected_modes = (*self.ctx.expected_modes, self.mode)   # both, until it shows
             self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
         if self.job is None or (not self.job.running and self.job.error is not None):
             self.job = None
@@ -214,6 +252,7 @@ class EndFlight(MissionBehaviour):
         if self.job.running:
             self.feedback_message = f"waiting for {self.mode} acknowledgement"
             return Status.RUNNING
+        self.ctx.expected_modes = (self.mode,)
         if not self.read(bb.ARMED, False):
             self.feedback_message = "landed and disarmed"
             return Status.SUCCESS

@@ -1,0 +1,139 @@
+"""The grid a leg is planned on: the remembered obstacles (``perception.obstacle_map``) grown by
+the vehicle's clearance, people grown by the stand-off, and the geofence.
+
+What keeps what away:
+
+- everything the map has seen standing in the flight band grows by ``clearance_m`` (the body's
+  radius and a margin for the controller's tracking error);
+- people grow by the stand-off and a margin: those the detector saw (two frames agreeing, see
+  ``MissionContext.people_near_ne``), and standing things of a person's footprint and height in
+  the map, which covers someone the detector missed;
+- outside the geofence less its margin is blocked;
+- unseen cells are free but cost more (``UNSEEN_COST``): the route prefers floor it has seen,
+  and the vehicle looks where it flies before it gets there;
+- cells near anything blocked cost more (``EDGE_COST`` within ``EDGE_MARGIN_M``): routes keep
+  to the middle of a gap.
+
+The vehicle's own cell and a small disc round it are always free: a vehicle that a walker or a
+drifted estimate put inside a margin must be able to plan its way out.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from mission.geometry import FENCE_MARGIN_M
+from mission.schema import Geofence
+from perception.obstacle_map import MapSnapshot
+from planner.floor_grid import FloorGrid, disk_footprint, inflate
+
+# A standing thing counts as person-sized when its footprint spans at most PERSON_EXTENT_M and its
+# top is between PERSON_MIN_TOP_M and PERSON_TOP_M (people are 1.55-1.9 m tall; a pillar seen from
+# afar shows its top higher); the same rule as the approach's depth check (planner.depth_astar).
+PERSON_EXTENT_M = 1.0
+PERSON_MIN_TOP_M = 1.2
+PERSON_TOP_M = 2.1
+UNSEEN_COST = 0.5
+EDGE_COST = 2.0
+EDGE_MARGIN_M = 0.4
+WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round them
+START_FREE_M = 0.3
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """How far the vehicle's centre keeps from things."""
+
+    clearance_m: float                    # from anything standing in the flight band
+    person_m: float                       # from people (the stand-off and a margin)
+    fence: Geofence | None = None
+    people_ne: tuple[tuple[float, float], ...] = field(default=())   # people seen, by the detector
+    discs: tuple[tuple[float, float, float], ...] = field(default=())  # (north, east, radius): more to keep from
+
+
+@dataclass(frozen=True)
+class PlanningGrid:
+    grid: FloorGrid                       # blocked cells
+    extra_cost: np.ndarray                # per cell, >= 0
+    known: np.ndarray                     # cells the map has evidence for
+
+
+def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarray, keep: KeepOut) -> PlanningGrid:
+    """The grid over start and goal (and a margin) with everything grown as the docstring says."""
+    window = _window(snapshot, np.stack([start_ne, goal_ne]))
+    resolution_m = snapshot.resolution_m
+    occupied = snapshot.occupied[window]
+    origin_ne = snapshot.origin_ne + np.array([window[0].start, window[1].start]) * resolution_m
+    like = FloorGrid(occupied, origin_ne, resolution_m)
+    people = person_sized(occupied, snapshot.top_m[window], resolution_m)
+    blocked = inflate(occupied, keep.clearance_m, resolution_m) | inflate(people, keep.person_m, resolution_m)
+    blocked |= _discs(like, keep.people_ne, keep.person_m)
+    for north, east, radius_m in keep.discs:
+        blocked |= _discs(like, [(north, east)], radius_m)
+    if keep.fence is not None:
+        blocked |= ~_inside_fence(like, keep.fence)
+    blocked &= ~_discs(like, [tuple(start_ne)], START_FREE_M)
+    grid = like.with_occupied(blocked)
+    known = snapshot.known[window]
+    return PlanningGrid(grid, cost_map(blocked, known, resolution_m), known)
+
+
+def cost_map(blocked: np.ndarray, known: np.ndarray, resolution_m: float) -> np.ndarray:
+    extra = UNSEEN_COST * ~known
+    if blocked.any():
+        clearance_m = ndimage.distance_transform_edt(~blocked) * resolution_m
+        extra = extra + EDGE_COST * np.clip((EDGE_MARGIN_M - clearance_m) / EDGE_MARGIN_M, 0.0, 1.0)
+    return extra
+
+
+def person_sized(occupied: np.ndarray, top_m: np.ndarray, resolution_m: float) -> np.ndarray:
+    """The occupied cells that belong to a standing thing of a person's footprint and height."""
+    labels, count = ndimage.label(ndimage.binary_dilation(occupied), structure=np.ones((3, 3), dtype=bool))
+    person = np.zeros(occupied.shape, dtype=bool)
+    for index, window in enumerate(ndimage.find_objects(labels), start=1):
+        if window is None:
+            continue
+        thing = (labels[window] == index) & occupied[window]
+        rows, cols = np.nonzero(thing)
+        if len(rows) == 0:
+            continue
+        extent_m = np.hypot(np.ptp(rows) + 1, np.ptp(cols) + 1) * resolution_m
+        top = float(top_m[window][thing].max())
+        if extent_m <= PERSON_EXTENT_M and PERSON_MIN_TOP_M <= top <= PERSON_TOP_M:
+            person[window] |= thing
+    return person
+
+
+def _window(snapshot: MapSnapshot, points_ne: np.ndarray) -> tuple[slice, slice]:
+    low = snapshot.cells_of(points_ne.min(axis=0) - WINDOW_MARGIN_M)[0]
+    high = snapshot.cells_of(points_ne.max(axis=0) + WINDOW_MARGIN_M)[0] + 1
+    rows, cols = snapshot.shape
+    return (slice(int(np.clip(low[0], 0, rows - 1)), int(np.clip(high[0], 1, rows))),
+            slice(int(np.clip(low[1], 0, cols - 1)), int(np.clip(high[1], 1, cols))))
+
+
+def _discs(grid: FloorGrid, centres_ne, radius_m: float) -> np.ndarray:
+    """The cells within ``radius_m`` of any of ``centres_ne``."""
+    marked = np.zeros(grid.shape, dtype=bool)
+    footprint = disk_footprint(radius_m, grid.resolution_m)
+    half = footprint.shape[0] // 2
+    for centre_ne in centres_ne:
+        r, c = grid.cells_of(np.asarray(centre_ne, dtype=float))[0]
+        r0, c0 = r - half, c - half
+        rs = slice(max(r0, 0), min(r0 + footprint.shape[0], grid.shape[0]))
+        cs = slice(max(c0, 0), min(c0 + footprint.shape[1], grid.shape[1]))
+        if rs.start >= rs.stop or cs.start >= cs.stop:
+            continue
+        marked[rs, cs] |= footprint[rs.start - r0:rs.stop - r0, cs.start - c0:cs.stop - c0]
+    return marked
+
+
+def _inside_fence(grid: FloorGrid, fence: Geofence) -> np.ndarray:
+    rows, cols = grid.shape
+    centres = grid.centres_of(np.stack(np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"), axis=-1)
+                              .reshape(-1, 2)).reshape(rows, cols, 2)
+    north, east = centres[..., 0], centres[..., 1]
+    return ((north >= fence.north_min_m + FENCE_MARGIN_M) & (north <= fence.north_max_m - FENCE_MARGIN_M)
+            & (east >= fence.east_min_m + FENCE_MARGIN_M) & (east <= fence.east_max_m - FENCE_MARGIN_M))

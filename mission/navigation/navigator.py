@@ -1,0 +1,366 @@
+"""Flying a leg the camera has looked at: plan on the remembered obstacles, turn to look, fly,
+guard the way ahead, replan.
+
+Every behaviour that moves the vehicle somewhere (``goto``, the search pattern, the coast, the
+return home, the safe state's return) hands the :class:`Navigator` a :class:`Leg` and calls
+:meth:`Navigator.update` once a tick; it answers with the leg's state. What it does:
+
+1. **Plan** (on a worker, off the tick): a route on the planning grid (:mod:`.grid`) from where
+   the vehicle is to the goal, or to the reachable point nearest it within the leg's tolerance.
+   The vehicle holds still meanwhile.
+2. **Turn to look** when the route sets off more than ``TURN_FIRST_RAD`` away from where the
+   camera faces: the vehicle yaws on the spot (it never translates while it turns), waits for a
+   frame taken facing the new way, and plans again with what that frame showed.
+3. **Fly** the route facing along it (:class:`flight.setpoints.PathStreamer` slows at corners until
+   the camera looks down the next stretch), and replan every ``replan_period_s`` as the map fills.
+4. **Guard** every tick: when the route within ``LOOKAHEAD_M`` ahead comes inside
+   ``hard_clearance_m`` of something the map holds, or the latest depth frame shows something
+   in the band closer ahead than the stopping distance (as ArduCopter's proximity avoidance stops
+   at its margin), the vehicle stops where it is and plans again. A camera gone dark, or frames
+   that stop coming, stop it too until they return.
+5. **Look round** when no route exists: turn to ``LOOK_HEADINGS_DEG`` off the goal's bearing,
+   each time with a fresh frame and a new plan; when none of them shows a way, the leg is
+   ``blocked`` and the behaviour fails into the safe state (or skips the point).
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from mission.geometry import continue_from, horizontal_distance_m
+from mission.navigation.grid import KeepOut, planning_grid
+from mission.proximity import nearest_ahead_m
+from planner.route import Route, plan_route
+
+if TYPE_CHECKING:
+    from mission.context import MissionContext
+
+log = logging.getLogger(__name__)
+
+TURN_FIRST_RAD = math.radians(30.0)
+ALIGNED_RAD = math.radians(8.0)
+LOOK_HEADINGS_DEG = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)
+LOOKAHEAD_M = 1.2
+ARRIVE_M = 0.35
+HEADING_POINT_M = 0.6         # the route's heading is measured to its point this far along
+BLIND_AFTER_S = 1.5           # no frame for this long: the camera is as good as dark
+BRAKING_MPS2 = 1.0
+TURN_TIMEOUT_S = 15.0         # a turn that never completes (wind, a stuck yaw) is a failed look
+MAX_TURNS = 2                 # turns to look in a row before the vehicle flies (and turns as it goes)
+STUCK_STOPS = 3               # guard stops within STUCK_RADIUS_M of one another: the way is shut
+STUCK_RADIUS_M = 0.5
+
+
+class NavState(enum.Enum):
+    PLANNING = "planning"
+    TURNING = "turning"
+    FLYING = "flying"
+    HOLDING = "holding"       # stopped by the guard or a blind camera
+    ARRIVED = "arrived"
+    BLOCKED = "blocked"
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Where to go and how: the goal on the floor (flown at the mission altitude), how far from it
+    the leg may end when the goal itself is out of reach, and who is kept away besides the people
+    the detector sees (``avoid_ne``: centres and radii, e.g. a person sought, while only predicted)."""
+
+    goal_ne: tuple[float, float]
+    label: str
+    tolerance_m: float = 0.3
+    avoid_ne: tuple[tuple[float, float, float], ...] = field(default=())
+
+
+@dataclass(frozen=True)
+class NavStatus:
+    state: NavState
+    message: str
+
+    @property
+    def done(self) -> bool:
+        return self.state in (NavState.ARRIVED, NavState.BLOCKED)
+
+
+class Navigator:
+    def __init__(self, ctx: MissionContext) -> None:
+        self.ctx = ctx
+        mission = ctx.mission
+        self.speed_mps = mission.vehicle.speed_mps
+        self.altitude_m = mission.vehicle.altitude_m
+        self.clearance_m = mission.vehicle.radius_m + CLEARANCE_MARGIN_M
+        self.hard_clearance_m = mission.vehicle.radius_m + HARD_MARGIN_M
+        self.replan_period_s = mission.planner.replan_period_s
+        self.leg: Leg | None = None
+        self.state = NavState.BLOCKED
+        self.message = ""
+        self.plans = 0
+        self._job = None
+        self._job_leg: Leg | None = None
+        self._route: Route | None = None
+        self._route_ned: np.ndarray | None = None
+        self._planned_s = -math.inf
+        self._hold_ned: np.ndarray | None = None
+        self._turn_yaw_rad = 0.0
+        self._turn_began_s = 0.0
+        self._aligned_s: float | None = None
+        self._look = 0                 # which of LOOK_HEADINGS_DEG is being looked along
+        self._turns = 0                # turns to look in a row, without flying in between
+        self._stops: list[np.ndarray] = []   # where the guard stopped the vehicle, lately
+        self._guard_frame_s = -math.inf
+
+    # --- the behaviours' side ---------------------------------------------------------------------
+
+    def begin(self, leg: Leg) -> None:
+        """Start a new leg (dropping whatever the last one was doing)."""
+        self.leg = leg
+        self._route = self._route_ned = None
+        self._look = 0
+        self._turns = 0
+        self._stops = []
+        self._job = None
+        self._hold_here()
+        self._set(NavState.PLANNING, f"planning to {leg.label}")
+
+    def retarget(self, goal_ne: tuple[float, float], moved_m: float = 0.3) -> None:
+        """The leg's goal moved (a predicted person): plan again when it moved ``moved_m``."""
+        if self.leg is None or math.dist(goal_ne, self.leg.goal_ne) < moved_m:
+            return
+        self.leg = Leg(goal_ne, self.leg.label, self.leg.tolerance_m, self.leg.avoid_ne)
+        self._planned_s = -math.inf
+
+    def halt(self) -> None:
+        """Stop the leg and hold where the vehicle is."""
+        self.leg = None
+        self._job = None
+        self.ctx.stop_flying()
+        self._set(NavState.BLOCKED, "halted")
+
+    def update(self) -> NavStatus:
+        """One tick of the leg (see the module docstring); the behaviour calls it from ``update()``."""
+        if self.leg is None:
+            return NavStatus(self.state, self.message)
+        telemetry = self.ctx.link.telemetry
+        now_s = self.ctx.now_s()
+        position_ned = np.asarray(telemetry.position_ned, dtype=float)
+        self._collect(now_s, position_ned, float(telemetry.yaw_rad))
+        if self.state in (NavState.ARRIVED, NavState.BLOCKED):
+            return NavStatus(self.state, self.message)
+        if self._blind(now_s):
+            self._stop(position_ned, "camera blind: holding")
+            self._planned_s = -math.inf           # plan afresh once it sees again
+            return NavStatus(self.state, self.message)
+        if self.state == NavState.TURNING:
+            self._turn(now_s, position_ned, float(telemetry.yaw_rad))
+        elif self.state == NavState.FLYING:
+            self._fly(now_s, position_ned, np.asarray(telemetry.velocity_ned, dtype=float), float(telemetry.yaw_rad))
+        if self.state in (NavState.PLANNING, NavState.HOLDING) and self._job is None:
+            self._request(now_s, position_ned)
+        return NavStatus(self.state, self.message)
+
+    # --- planning -------------------------------------------------------------------------------------
+
+    def _request(self, now_s: float, position_ned: np.ndarray) -> None:
+        """Start a plan on a worker from where the vehicle is (with the map as of now)."""
+        ctx = self.ctx
+        keep = KeepOut(self.clearance_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M, ctx.mission.safety.geofence,
+                       tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne)
+        self._job = ctx.submit(plan_leg, ctx.obstacle_map.snapshot(), position_ned[:2].copy(), self.leg, keep,
+                               compute=True)
+        self._job_leg = self.leg
+        self._planned_s = now_s
+
+    def _collect(self, now_s: float, position_ned: np.ndarray, yaw_rad: float) -> None:
+        """Take a finished plan: fly it, turn to look along it first, or look round for one."""
+        job = self._job
+        if job is None or not job.done():
+            return
+        self._job = None
+        if self._job_leg is not self.leg:
+            return                              # planned for a leg since replaced
+        error = job.exception()
+        if error is not None:
+            log.warning("leg planning failed: %s", error)
+            self._set(NavState.BLOCKED, f"planning failed: {error}")
+            return
+        route: Route | None = job.result()
+        self.plans += 1
+        if route is None:
+            self._no_route(now_s, position_ned, yaw_rad)
+            return
+        route_ned = np.column_stack([route.points_ne, np.full(len(route.points_ne), -self.altitude_m)])
+        route_ned = continue_from(position_ned, route_ned)
+        self.ctx.record(event="plan", role=self.leg.label, source="route", waypoints=len(route_ned),
+                        duration_s=0.0)
+        heading_rad = _heading_along(route_ned, HEADING_POINT_M)
+        end_m = horizontal_distance_m(position_ned, route_ned[-1])
+        if end_m < ARRIVE_M:
+            self._arrive(position_ned, route)
+            return
+        off_rad = abs(_wrap(heading_rad - yaw_rad)) if heading_rad is not None else 0.0
+        if heading_rad is not None and off_rad > TURN_FIRST_RAD and self._turns < MAX_TURNS:
+            self._turns += 1
+            self._begin_turn(now_s, position_ned, heading_rad, "turning to look along the route")
+            return
+        if self.state != NavState.FLYING:
+            self._turns = 0
+        self._route, self._route_ned = route, route_ned
+        self.ctx.streamer.fly_path(route_ned, self.speed_mps, face_along=True)
+        self._set(NavState.FLYING, f"flying to {self.leg.label}: {end_m:.1f} m")
+
+    def _no_route(self, now_s: float, position_ned: np.ndarray, yaw_rad: float) -> None:
+        """No way to the goal in what the map holds: look round, heading by heading."""
+        if self._look >= len(LOOK_HEADINGS_DEG):
+            self._stop(position_ned, f"no way to {self.leg.label}: looked all round")
+            self._set(NavState.BLOCKED, f"no way to {self.leg.label} (looked all round)")
+            return
+        bearing_rad = math.atan2(self.leg.goal_ne[1] - position_ned[1], self.leg.goal_ne[0] - position_ned[0])
+        heading_rad = bearing_rad + math.radians(LOOK_HEADINGS_DEG[self._look])
+        self._look += 1
+        self._begin_turn(now_s, position_ned, heading_rad, f"no way yet: looking ({self._look} of {len(LOOK_HEADINGS_DEG)})")
+
+    # --- turning to look ------------------------------------------------------------------------------
+
+    def _begin_turn(self, now_s: float, position_ned: np.ndarray, heading_rad: float, why: str) -> None:
+        self._hold_here(position_ned)
+        self._turn_yaw_rad = _wrap(heading_rad)
+        self._turn_began_s = now_s
+        self._aligned_s = None
+        self._set(NavState.TURNING, why)
+
+    def _turn(self, now_s: float, position_ned: np.ndarray, yaw_rad: float) -> None:
+        """Yaw on the spot; once aligned and a frame taken since has reached the map, plan again."""
+        self.ctx.link.send_position_target_ned(self._hold_ned, yaw_rad=self._turn_yaw_rad)
+        if self._aligned_s is None:
+            if abs(_wrap(yaw_rad - self._turn_yaw_rad)) <= ALIGNED_RAD:
+                self._aligned_s = now_s
+            elif now_s - self._turn_began_s > TURN_TIMEOUT_S:
+                self._aligned_s = now_s            # as near as it gets: look from here
+            return
+        latest = self.ctx.obstacle_map.latest
+        if latest is not None and latest.time_s > self._aligned_s:
+            self._set(NavState.PLANNING, "looked: planning")
+
+    # --- flying and the guard -------------------------------------------------------------------------
+
+    def _fly(self, now_s: float, position_ned: np.ndarray, velocity_ned: np.ndarray, yaw_rad: float) -> None:
+        done, remaining_m = self.ctx.streamer.progress
+        end_m = horizontal_distance_m(position_ned, self._route_ned[-1])
+        if done and end_m < ARRIVE_M:
+            self._arrive(position_ned, self._route)
+            return
+        blocked = self._guard(now_s, position_ned, velocity_ned, yaw_rad)
+        if blocked is not None:
+            self.ctx.record(event="guard", leg=self.leg.label, reason=blocked)
+            # stopped again and again in one place: the plans do not get past it, look round instead
+            self._stops = [p for p in self._stops if horizontal_distance_m(p, position_ned) < STUCK_RADIUS_M]
+            self._stops.append(position_ned.copy())
+            self._stop(position_ned, f"stopped: {blocked}")
+            if len(self._stops) >= STUCK_STOPS:
+                self._stops = []
+                self._no_route(now_s, position_ned, yaw_rad)
+            return
+        if self._job is None and now_s - self._planned_s >= self.replan_period_s:
+            self._request(now_s, position_ned)
+        self.message = f"flying to {self.leg.label}: {remaining_m:.1f} m"
+
+    def _guard(self, now_s: float, position_ned: np.ndarray, velocity_ned: np.ndarray, yaw_rad: float) -> str | None:
+        """Why the vehicle must stop now, or None."""
+        latest = self.ctx.obstacle_map.latest
+        if latest is None:
+            return None
+        speed_mps = float(np.linalg.norm(velocity_ned[:2]))
+        stopping_m = self.hard_clearance_m + STOP_MARGIN_M + speed_mps ** 2 / (2.0 * BRAKING_MPS2)
+        heading_rad = math.atan2(velocity_ned[1], velocity_ned[0]) if speed_mps > 0.05 else yaw_rad
+        ahead_m = nearest_ahead_m(latest.band_ne, position_ned, heading_rad)
+        if ahead_m < stopping_m:
+            return f"something {ahead_m:.2f} m ahead"
+        if latest.time_s > self._guard_frame_s:     # the map changed: check the route ahead on it
+            self._guard_frame_s = latest.time_s
+            hit_m = _route_clearance_ahead(self.ctx.obstacle_map.snapshot(), self._route_ned, position_ned,
+                                           LOOKAHEAD_M + speed_mps, self.hard_clearance_m)
+            if hit_m is not None:
+                return f"the route {hit_m:.1f} m ahead runs into something"
+        return None
+
+    # --- states ---------------------------------------------------------------------------------------
+
+    def _arrive(self, position_ned: np.ndarray, route: Route) -> None:
+        end_m = horizontal_distance_m(position_ned, np.array(self.leg.goal_ne))
+        self._set(NavState.ARRIVED, f"at {self.leg.label} ({end_m:.2f} m)" if route.reached_goal
+                  else f"as near {self.leg.label} as the way allows ({end_m:.2f} m)")
+
+    def _stop(self, position_ned: np.ndarray, why: str) -> None:
+        if self.state != NavState.HOLDING:
+            self._hold_here(position_ned)
+        self._set(NavState.HOLDING, why)
+
+    def _hold_here(self, position_ned: np.ndarray | None = None) -> None:
+        self.ctx.stop_flying()
+        self._hold_ned = (np.asarray(position_ned, dtype=float).copy() if position_ned is not None
+                          else np.asarray(self.ctx.link.telemetry.position_ned, dtype=float).copy())
+
+    def _blind(self, now_s: float) -> bool:
+        from mission.perception_loop import frame_blind
+        frame = self.ctx.latest_frame
+        return frame_blind(frame) or now_s - frame.time_s > BLIND_AFTER_S
+
+    def _set(self, state: NavState, message: str) -> None:
+        self.state, self.message = state, message
+
+
+# Margins (ours): the planning clearance over the body's radius leaves room for the controller's
+# tracking error in wind; the hard one is the invariants' 0.05 m and a little.
+CLEARANCE_MARGIN_M = 0.15
+HARD_MARGIN_M = 0.08
+STOP_MARGIN_M = 0.05
+PERSON_MARGIN_M = 0.35        # the detector's estimate of where someone stands is this good
+
+
+def plan_leg(snapshot, start_ne: np.ndarray, leg: Leg, keep: KeepOut) -> Route | None:
+    """The route for ``leg`` from ``start_ne`` on the map ``snapshot`` (runs on a worker)."""
+    goal_ne = np.asarray(leg.goal_ne, dtype=float)
+    grid = planning_grid(snapshot, start_ne, goal_ne, keep)
+    return plan_route(grid.grid, start_ne, goal_ne, goal_tolerance_m=leg.tolerance_m, extra_cost=grid.extra_cost)
+
+
+def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.ndarray, lookahead_m: float,
+                           clearance_m: float) -> float | None:
+    """How far along the route ahead of the vehicle it first passes within ``clearance_m`` of an
+    occupied cell of ``snapshot`` (None: it keeps clear for ``lookahead_m``)."""
+    from planner.project import densify
+    ahead_ned = continue_from(position_ned, route_ned)
+    samples = densify(ahead_ned[:, :2], snapshot.resolution_m / 2)
+    along_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(samples, axis=0), axis=1))])
+    samples, along_m = samples[along_m <= lookahead_m], along_m[along_m <= lookahead_m]
+    occupied = snapshot.occupied
+    reach = int(math.ceil(clearance_m / snapshot.resolution_m))
+    cells = snapshot.cells_of(samples)
+    rows, cols = occupied.shape
+    for (r, c), s_m, point_ne in zip(cells, along_m, samples):
+        r0, r1, c0, c1 = max(r - reach, 0), min(r + reach + 1, rows), max(c - reach, 0), min(c + reach + 1, cols)
+        if r0 >= r1 or c0 >= c1:
+            continue
+        near = np.argwhere(occupied[r0:r1, c0:c1])
+        if len(near) and np.min(np.linalg.norm(snapshot.centres_of(near + [r0, c0]) - point_ne, axis=1)) < clearance_m:
+            return float(s_m)
+    return None
+
+
+def _heading_along(route_ned: np.ndarray, distance_m: float) -> float | None:
+    """The bearing from the route's start to its point ``distance_m`` along (None: no length)."""
+    offsets = route_ned[:, :2] - route_ned[0, :2]
+    far = np.linalg.norm(offsets, axis=1)
+    if far.max() < 0.05:
+        return None
+    index = int(np.argmax(far >= min(distance_m, far.max())))
+    return math.atan2(offsets[index, 1], offsets[index, 0])
+
+
+def _wrap(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2 * math.pi) - math.pi
