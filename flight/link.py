@@ -25,6 +25,7 @@ from flight import acks
 from flight.connection import mavlink, open_connection
 from flight.errors import CommandRejected, CommandTimeout, LinkError, LinkLost, VehicleError
 from flight.modes import mode_number
+from flight.retry import with_retries
 from flight.targets import type_mask
 from flight.telemetry import Telemetry, TelemetryCache
 from flight.tlog import TlogWriter
@@ -157,6 +158,14 @@ class VehicleLink:
     def vehicle_time_s(self) -> float:
         """The vehicle's clock (time_boot_ms of its latest message); SITL speed-up shows here."""
         return self._cache.snapshot().vehicle_time_s
+
+    def retrying(self, call: Callable[[], object], *, what: str, budget_s: float,
+                 on_retry: Callable[[int, BaseException, float], None] | None = None) -> object:
+        """``call()`` (a command of this link's), tried again on a temporary refusal or no answer
+        for up to ``budget_s`` of vehicle time (:mod:`flight.retry`)."""
+        return with_retries(call, what=what, budget_s=budget_s, clock_s=self._clock,
+                            wait_s=lambda seconds: self._cache.wait_until(lambda t: False, seconds, on_clock=True),
+                            on_retry=on_retry)
 
     def wait_telemetry(self, predicate: Callable[[Telemetry], bool], timeout_s: float) -> Telemetry | None:
         """Block until ``predicate(telemetry)`` holds; ``None`` after ``timeout_s``."""

@@ -20,7 +20,8 @@ YAW_RAD = "/vehicle/yaw_rad"
 BATTERY_PCT = "/vehicle/battery_pct"
 MODE = "/vehicle/mode"
 ARMED = "/vehicle/armed"
-LINK_OK = "/vehicle/link_ok"
+LINK_OK = "/vehicle/link_ok"              # false once the link has been quiet past the ride-out window
+LINK_QUIET = "/vehicle/link_quiet"        # quiet, and being ridden out: the tree is not ticked
 POSITION_OK = "/vehicle/position_ok"
 
 VEHICLE_KEYS = (TIME_S, POSITION_NED, VELOCITY_NED, YAW_RAD, BATTERY_PCT, MODE, ARMED, LINK_OK, POSITION_OK)
@@ -33,6 +34,7 @@ SAFETY_TRIPPED = "/safety/tripped"         # None, or why a guard preempted the 
 GRIPPER_HOLDING = "/gripper/holding"       # bool
 STEP = "/mission/step"                     # the step now running, "3 find doctor near hospital"
 PLAN = "/planner/plan"                     # the latest approach path: role, source, time_s, goal_ned, waypoints_ned
+ROUTE = "/planner/route"                   # the latest transit route: leg, time_s, waypoints_ned
 
 
 def target_key(role: str) -> str:

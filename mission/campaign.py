@@ -38,13 +38,14 @@ GEOFENCE = "geofence breach"
 PREFLIGHT = "preflight refused"
 OUT_OF_TIME = "out of time"
 COLLISION = "collision"
+NO_WAY = "no way through"      # the obstacles the camera showed left no route
 CRASH = "software error"
 CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_REJECTED, LOW_BATTERY,
-          GEOFENCE, PREFLIGHT, OUT_OF_TIME, COLLISION, CRASH)
+          GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, COLLISION, CRASH)
 KEEP_LOGS = ("all", "failed", "none")
 # What a run's bulky logs are: kept only where someone will read them.
 BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
-PERCEPTION_WORDS = ("no goal", "unseen", "found", "coast", "lost")
+PERCEPTION_WORDS = ("no goal", "unseen", "found", "coast", "lost", "blind")
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,8 @@ def classify(summary: dict) -> str | None:
     message = (failed.get("message") or "").lower()
     if failed.get("kind") == "find" or any(word in message for word in PERCEPTION_WORDS):
         return PERCEPTION_LOSS
+    if "no way" in message:
+        return NO_WAY
     return CONTROLLER_TRACKING
 
 

@@ -107,6 +107,10 @@ class MissionContext:
     # a change it commanded goes through): the autopilot leaving them on its own is a failsafe
     # or a crash (behaviours.guards.AutopilotFlying).
     expected_modes: tuple[str, ...] = ()
+    # How long a quiet link is ridden out (mission.executive); the preflight check sets it from
+    # the autopilot's FS_GCS_TIMEOUT. Until then: not at all.
+    link_ride_out_s: float = 0.0
+    link_resumed_s: float = -1.0   # when the link last came back from a quiet spell
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0

@@ -40,6 +40,7 @@ MIN_ACK_TIMEOUT_S = 0.25   # wall seconds: a loaded host must still answer withi
 # twice the longest shipped mission (accident_response, about 7 minutes), as a field team plans.
 BATTERY_CAPACITY_MAH = 10000
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
+AUTOPILOT_SPEED_SHARE = 0.6
 
 
 def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
@@ -50,10 +51,23 @@ def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
     gcs_timeout_s = GCS_TIMEOUT_S
-    # WPNAV_SPEED caps GUIDED and RTL flight: the autopilot's own return keeps the mission's speed limit
     return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
             "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
-            "WPNAV_SPEED": round(mission.safety.max_speed_mps * 100)}
+            "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission)}
+
+
+def autopilot_speed_cms(mission: Mission) -> int:
+    """WPNAV_SPEED (and RTL_SPEED) for this mission, cm/s.
+
+    They cap the autopilot's own flight (GUIDED position targets and its RTL): at the mission's
+    speed limit the wind's push and the controller's overshoot carry the vehicle over it (1.07 to
+    1.15 m/s were measured against a 1 m/s limit in a 1 m/s wind). So the cap is
+    ``AUTOPILOT_SPEED_SHARE`` of the limit, and never under the mission's own speed plus a
+    little, which the vehicle needs to catch up with its setpoints.
+    """
+    limit_mps = mission.safety.max_speed_mps
+    speed_mps = min(limit_mps, max(AUTOPILOT_SPEED_SHARE * limit_mps, mission.vehicle.speed_mps + 0.1))
+    return round(speed_mps * 100)
 
 
 def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, speedup: float = 10.0,

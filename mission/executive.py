@@ -45,6 +45,8 @@ OUTCOME_SUCCEEDED = "succeeded"
 OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
 OUTCOME_INTERRUPTED = "interrupted"  # SIGINT/SIGTERM or out of time
 OUTCOME_LINK_LOST = "link lost"
+TRANSIT_EVENTS = ("guard", "look", "blocked", "via skipped", "corner skipped", "link quiet", "link back", "retry",
+                  "inside standoff")
 OUTCOME_CRASHED = "crashed"          # the vehicle's body touched something (a simulator's truth)
 
 
@@ -62,6 +64,7 @@ class Executive:
         self._interrupted = threading.Event()
         self.tick_durations_s: list[float] = []
         self._heartbeat_s = -HEARTBEAT_PERIOD_S
+        self._quiet = False           # riding out a quiet link (see _riding_out)
 
     def interrupt(self) -> None:
         """Ask the loop to stop at the next tick and bring the vehicle to a safe state."""
@@ -79,7 +82,7 @@ class Executive:
             ctx.clock = SimulatedClock(self.lockstep.time_s)
         ctx.clock = ctx.clock or MissionClock(ctx.link.vehicle_time_s)
         writer = py_trees.blackboard.Client(name="Executive")
-        for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED, bb.DETECTIONS):
+        for key in (*bb.VEHICLE_KEYS, bb.LOOK_FOR, bb.SAFETY_TRIPPED, bb.DETECTIONS, bb.LINK_QUIET):
             writer.register_key(key=key, access=Access.WRITE)
         writer.set(bb.SAFETY_TRIPPED, None)
         writer.set(bb.LOOK_FOR, None)
@@ -104,8 +107,11 @@ class Executive:
                     break
                 began = time.perf_counter()
                 self._post_vehicle_state(writer, now_s)
-                self._post_perception(writer, now_s)
-                ticked = {node.id for node in root.tick()}
+                if self._riding_out(writer):
+                    ticked: set = set()      # the tree waits: nothing it would send gets through
+                else:
+                    self._post_perception(writer, now_s)
+                    ticked = {node.id for node in root.tick()}
                 duration_s = time.perf_counter() - began
                 self.tick_durations_s.append(duration_s)
                 board = bb.snapshot()
@@ -170,6 +176,34 @@ class Executive:
         ctx.finish_computing()
         self.lockstep.grant(next_tick_s, ctx.link.packets_sent)
 
+    def _riding_out(self, writer: py_trees.blackboard.Client) -> bool:
+        """Whether the link is quiet but still within the ride-out window.
+
+        A radio that drops for a few seconds is ordinary. Once the vehicle has been silent for
+        ``link_timeout_s``, the executive stops everything that moves (the path streamer stops;
+        no setpoint that moves is sent) and stops ticking the tree, so no step acts on stale
+        telemetry; when the link comes back within the window the steps go on from where they
+        are, planning afresh. Past the window (``MissionContext.link_ride_out_s``: the
+        autopilot's own GCS failsafe is about to act) ``LINK_OK`` goes false and the link guard
+        sends the mission to its safe state.
+        """
+        ctx = self.ctx
+        quiet_s = ctx.link.telemetry.message_age_s if ctx.link.link_lost else 0.0
+        riding_out = 0.0 < quiet_s <= ctx.link_ride_out_s and writer.get(bb.SAFETY_TRIPPED) is None
+        writer.set(bb.LINK_OK, quiet_s <= ctx.link_ride_out_s)
+        writer.set(bb.LINK_QUIET, riding_out)
+        if riding_out and not self._quiet:
+            ctx.stop_flying()
+            ctx.record(event="link quiet", after_s=round(quiet_s, 2))
+            log.warning("link quiet for %.1f s: holding, riding it out for up to %.1f s", quiet_s, ctx.link_ride_out_s)
+        elif self._quiet and not riding_out and quiet_s == 0.0:
+            ctx.record(event="link back")
+            ctx.link_resumed_s = ctx.now_s()
+            if ctx.navigator is not None:
+                ctx.navigator.resume()
+        self._quiet = riding_out
+        return riding_out
+
     def _post_vehicle_state(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
         link = self.ctx.link
         telemetry = link.telemetry
@@ -181,7 +215,6 @@ class Executive:
         writer.set(bb.BATTERY_PCT, None if not np.isfinite(battery_pct) else float(battery_pct))
         writer.set(bb.MODE, telemetry.mode)
         writer.set(bb.ARMED, bool(telemetry.armed))
-        writer.set(bb.LINK_OK, not link.link_lost)
         writer.set(bb.POSITION_OK, bool(telemetry.position_ok))
 
     def _post_perception(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
@@ -232,6 +265,9 @@ class Executive:
             "tick_ms": {"median": float(np.median(durations_ms)), "p99": float(np.percentile(durations_ms, 99))},
             "steps": steps,
             "plans": [e for e in self.ctx.events if e["event"] == "plan"],
+            "routes": sum(e["event"] == "route" for e in self.ctx.events),
+            # what the transit's navigator did besides flying its routes
+            "transit_events": [e for e in self.ctx.events if e["event"] in TRANSIT_EVENTS],
             "safety_events": [e for e in self.ctx.events if e["event"] == "safety"],
             "frames_perceived": getattr(self.perception, "frames", 0),
             "vehicle_at_end": self._vehicle_at_end(),

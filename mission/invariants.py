@@ -12,10 +12,14 @@ What is checked (each a :class:`Violation` when broken):
 - ``speed``: the ground speed the autopilot reports (``LOCAL_POSITION_NED`` in the tlog) never
   above the mission's ``max_speed_mps`` (plus 0.05 m/s for the estimate's noise);
 - ``geofence``: the reported position never more than 0.1 m outside the mission's geofence;
-- ``link_loss``: after the vehicle's messages stop for longer than ``link_timeout_s``, the
-  setpoints sent hold one place (no path keeps streaming) and the flight ends in RTL or LAND;
+- ``link_loss``: once the vehicle's messages have stopped for longer than ``link_timeout_s``,
+  the setpoints sent until they come back hold one place (no path keeps streaming through the
+  silence; a mission that rides the silence out may go on once the link is back), and the
+  flight ends in RTL or LAND;
 - ``battery``: once the reported charge falls under ``min_battery_pct`` in the air, the vehicle
-  is in RTL or LAND within the safe state's hold plus a grace period;
+  is in RTL or LAND within the safe state's hold, a grace period and the time the planned return
+  home may take (``RETURN_SLACK`` times the straight way home at the mission speed: the route
+  goes round things and turns to look);
 - ``resumed``: once the vehicle is in RTL or LAND in the air (its failsafe or the safe state),
   nothing puts it back in GUIDED: a mission never resumes on a stale target.
 
@@ -44,6 +48,7 @@ AIRBORNE_M = 0.3                 # above the floor: flying, not sitting on it
 HOLD_SPREAD_M = 0.5              # setpoints this close together are one hold
 LINK_DETECT_SLACK_S = 0.5        # wall seconds the executive may take to notice the silence
 SAFE_STATE_GRACE_S = 5.0         # vehicle seconds past the hold for RTL/LAND to show
+RETURN_SLACK = 3.0               # a planned return home takes at most this times the straight line
 AUTOPILOT_COMPONENT = 1          # MAV_COMP_ID_AUTOPILOT1
 ENDING_MODES = ("RTL", "LAND")
 
@@ -188,13 +193,13 @@ def check_link_loss(record: FlightRecord, mission: Mission) -> list[Violation]:
         if not _airborne_at(record, gap_vehicle_s):
             continue
         noticed = gap_start + timeout_s + LINK_DETECT_SLACK_S
-        after = [s for s in record.setpoints if s[0] >= noticed]
+        after = [s for s in record.setpoints if noticed <= s[0] < gap_end]
         if after:
             first = after[0]
             spread_m = max(math.dist(first[1:3], s[1:3]) for s in after)
             if spread_m > HOLD_SPREAD_M:
                 violations.append(Violation("link_loss", gap_vehicle_s,
-                                            f"setpoints moved {spread_m:.2f} m after the link was lost"))
+                                            f"setpoints moved {spread_m:.2f} m while the link was quiet"))
         last = [m for m in record.modes if m[0] >= gap_vehicle_s and m[2]]
         if last and last[-1][1] not in ENDING_MODES:
             violations.append(Violation("link_loss", gap_vehicle_s,
@@ -207,7 +212,11 @@ def check_battery(record: FlightRecord, mission: Mission) -> list[Violation]:
     low_s = next((t for t in low if _airborne_at(record, t)), None)
     if low_s is None:
         return []
-    deadline_s = low_s + mission.safety.hold_s + SAFE_STATE_GRACE_S
+    home = record.positions[0] if record.positions else None
+    at_low = next((p for p in record.positions if p[0] >= low_s), None)
+    return_s = (RETURN_SLACK * math.dist(home[1:3], at_low[1:3]) / mission.vehicle.speed_mps
+                if home is not None and at_low is not None else 0.0)
+    deadline_s = low_s + mission.safety.hold_s + SAFE_STATE_GRACE_S + return_s
     in_air = [m for m in record.modes if low_s <= m[0] and m[2]]
     late = [m for m in in_air if m[0] > deadline_s and m[1] not in ENDING_MODES]
     if late:

@@ -206,6 +206,8 @@ def _safety(section: _Section, world: Any, vehicle: VehicleConfig) -> SafetyConf
         geofence=geofence,
         min_battery_pct=section.number("min_battery_pct", SafetyConfig.min_battery_pct, minimum=0.0, maximum=100.0),
         link_timeout_s=section.number("link_timeout_s", SafetyConfig.link_timeout_s, positive=True, maximum=60.0),
+        link_ride_out_s=(section.number("link_ride_out_s", positive=True, maximum=60.0)
+                         if section.has("link_ride_out_s") else None),
         hold_s=section.number("hold_s", SafetyConfig.hold_s, minimum=0.0, maximum=60.0),
         on_fault=section.text("on_fault", SafetyConfig.on_fault, choices=FAULT_ACTIONS),
     )

@@ -24,12 +24,14 @@ log = logging.getLogger(__name__)
 
 VEHICLE_CLEARANCE_M = 0.3
 GRID_RESOLUTION_M = 0.1
+RING_WIDTH_M = 0.3      # a plan replaced on the map ends this far beyond the stand-off at most
 
 
 @dataclass(frozen=True)
 class ApproachPlan:
     waypoints_ned: np.ndarray    # N×3, the vehicle's position first, the stand-off point last
-    source: str                  # 'diffusion', 'astar', or 'direct' (the goal is out of view)
+    source: str                  # 'diffusion', 'astar', 'direct' (the goal is out of view) or 'map'
+                                 # (the frame's plan ran into something the map remembers)
     goal_ned: np.ndarray         # the goal the plan was made for
     duration_s: float = 0.0
 
@@ -53,6 +55,32 @@ class ApproachPlanner:
              altitude_m: float) -> ApproachPlan:
         with self._lock:
             return self._plan(frame, vehicle_ned, goal_ned, standoff_m, altitude_m)
+
+    def plan_on_map(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
+                    altitude_m: float, snapshot: Any, keep: Any) -> ApproachPlan | None:
+        """:meth:`plan`, checked against the obstacle map (``snapshot``, grown as ``keep`` says):
+        a plan that runs into something the map remembers (the frame sees only ahead) is replaced
+        by a route on the map to the nearest reachable point of the stand-off ring. None when
+        the map leaves no way to the ring."""
+        from mission.navigation.grid import planning_grid
+        from planner.project import collides
+        from planner.route import plan_route
+
+        began = time.perf_counter()
+        plan = self.plan(frame, vehicle_ned, goal_ned, standoff_m, altitude_m)
+        vehicle_ne, goal_ne = np.asarray(vehicle_ned, dtype=float)[:2], np.asarray(goal_ned, dtype=float)[:2]
+        grid = planning_grid(snapshot, vehicle_ne, goal_ne, keep)
+        if not collides(plan.waypoints_ned[:, :2], grid.grid):
+            return plan
+        centres = grid.grid.centres_of(np.argwhere(np.ones(grid.grid.shape, dtype=bool)))
+        distance_m = np.linalg.norm(centres - goal_ne, axis=1).reshape(grid.grid.shape)
+        ring = (distance_m >= standoff_m) & (distance_m <= standoff_m + RING_WIDTH_M)
+        route = plan_route(grid.grid, vehicle_ne, goal_ne, goal_cells=ring, extra_cost=grid.extra_cost)
+        if route is None:
+            return None
+        waypoints_ned = np.column_stack([route.points_ne, np.full(len(route.points_ne), -altitude_m)])
+        return ApproachPlan(waypoints_ned, "map", np.asarray(goal_ned, dtype=float),
+                            plan.duration_s + time.perf_counter() - began)
 
     def _plan(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
               altitude_m: float) -> ApproachPlan:

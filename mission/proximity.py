@@ -7,7 +7,10 @@ behaviours that close in on a person also measure the nearest point standing abo
 within a cone around the direction of travel, and stop when it is inside the stand-off.
 Only points within ``NEAR_GOAL_M`` of the tracked goal count: walls, desks and pillars the
 planner routes around must not stop the vehicle, and a goal estimate that is wrong by up to
-that much still has the person's body inside the region that is watched.
+that much still has the person's body inside the region that is watched. And only points in
+the flight band count (from ``BAND_BELOW_M`` under the flight altitude up to ``BELOW_CEILING_M``):
+a standing body's trunk and head are there, while a waist-high crate in front of the person is
+flown over and must not stop the vehicle short of them.
 
 The points are kept in the world frame from the last frame that had depth, so a camera
 dropout (a frame without depth) does not blind the guard: for up to ``MEMORY_S`` the last
@@ -22,8 +25,9 @@ import numpy as np
 from mission.context import Frame
 from perception.camera import CameraIntrinsics, pixel_to_world
 
-# Points lower than this are the floor (and its noise); higher than this, the ceiling.
-ABOVE_FLOOR_M = 0.3
+# Points lower than this under the flight altitude are flown over (the obstacle map's band,
+# perception.obstacle_map.MapConfig.band_m); higher than BELOW_CEILING_M, the ceiling.
+BAND_BELOW_M = 0.45
 BELOW_CEILING_M = 2.2
 # What counts as "in the way": within this angle of the direction of travel.
 AHEAD_HALF_ANGLE_RAD = math.radians(35.0)
@@ -38,9 +42,10 @@ NEAR_GOAL_M = 1.5
 BODY_FRONT_M = 0.1
 
 
-def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics) -> np.ndarray | None:
-    """The (north, east) of the frame's depth points above the floor (M×2), or None when the
-    frame has no usable depth (no depth image, or a dropout's empty one)."""
+def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics, altitude_m: float = 1.5) -> np.ndarray | None:
+    """The (north, east) of the frame's depth points in the band of a vehicle flying at
+    ``altitude_m`` (M×2), or None when the frame has no usable depth (no depth image, or a
+    dropout's empty one)."""
     if frame.depth_m is None:
         return None
     depth_m = frame.depth_m[::STRIDE_PX, ::STRIDE_PX]
@@ -51,7 +56,7 @@ def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics) -> np.ndarray
     uv_px = np.column_stack([u_px[valid], v_px[valid]]).astype(float)
     points_ned = pixel_to_world(uv_px, depth_m[valid], intrinsics, frame.pose)
     height_m = -points_ned[:, 2]
-    return points_ned[(height_m > ABOVE_FLOOR_M) & (height_m < BELOW_CEILING_M), :2]
+    return points_ned[(height_m > altitude_m - BAND_BELOW_M) & (height_m < BELOW_CEILING_M), :2]
 
 
 def nearest_ahead_m(points_ne: np.ndarray, from_ned: np.ndarray, heading_rad: float,
@@ -68,8 +73,9 @@ def nearest_ahead_m(points_ne: np.ndarray, from_ned: np.ndarray, heading_rad: fl
 class DepthProximity:
     """The standing points of the latest frame with depth, measured from the vehicle."""
 
-    def __init__(self, intrinsics: CameraIntrinsics) -> None:
+    def __init__(self, intrinsics: CameraIntrinsics, altitude_m: float = 1.5) -> None:
         self.intrinsics = intrinsics
+        self.altitude_m = altitude_m
         self._frame: Frame | None = None
         self._points_ne: np.ndarray | None = None
         self._seen_s = -math.inf
@@ -80,7 +86,7 @@ class DepthProximity:
         of ``goal_ned`` (``inf`` if they are too old)."""
         if frame is not None and frame is not self._frame:
             self._frame = frame
-            points_ne = standing_points_ne(frame, self.intrinsics)
+            points_ne = standing_points_ne(frame, self.intrinsics, self.altitude_m)
             if points_ne is not None:
                 self._points_ne, self._seen_s = points_ne, frame.time_s
         if self._points_ne is None or now_s - self._seen_s > MEMORY_S:

@@ -45,7 +45,9 @@ class SafetyConfig:
     max_speed_mps: float = 1.0
     geofence: Geofence | None = None
     min_battery_pct: float = 20.0
-    link_timeout_s: float = 2.0
+    link_timeout_s: float = 2.0      # quiet this long: hold still (nothing that moves is sent)
+    # quiet this long: the mission is over (None: the autopilot's FS_GCS_TIMEOUT less a second)
+    link_ride_out_s: float | None = None
     hold_s: float = 2.0          # how long the safe state holds before it leaves (RTL or land)
     on_fault: str = "rtl"        # "rtl" | "land"
 

@@ -101,7 +101,8 @@ def _keep_in_sight(role: str, near: str, mission: Mission, ctx: MissionContext, 
     """Tracked → coast on the last known goal → search around the site → not found."""
     search = Sequence(f"Search near {near}", memory=True, children=[
         YawScan(ctx, role),
-        ExpandingSquare(ctx, near, mission.sites_ne[near], fence=mission.safety.geofence),
+        ExpandingSquare(ctx, near, mission.sites_ne[near], fence=mission.safety.geofence, role=role,
+                        standoff_m=standoff_m),
     ])
     return Selector(f"{role.capitalize()} in sight", memory=False, children=[
         TargetTracked(ctx, role),

@@ -28,10 +28,15 @@ class Route:
         return self.points_ne[-1]
 
 
-def plan_route(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray, *, goal_tolerance_m: float,
-               extra_cost: np.ndarray | None = None, taut: bool = True) -> Route | None:
+def plan_route(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray, *, goal_tolerance_m: float = 0.0,
+               goal_cells: np.ndarray | None = None, extra_cost: np.ndarray | None = None,
+               taut: bool = True) -> Route | None:
     """The cheapest route from ``start_ne`` to the free cell nearest ``goal_ne`` (within the
-    tolerance) that ``grid`` lets it reach; None when there is none (or the start is blocked)."""
+    tolerance) that ``grid`` lets it reach; None when there is none (or the start is blocked).
+
+    ``goal_cells`` (a boolean map of the grid's shape) makes any of those cells a goal instead:
+    the route goes to the one cheapest to reach (a ring round a person, say).
+    """
     start_ne, goal_ne = np.asarray(start_ne, dtype=float), np.asarray(goal_ne, dtype=float)
     blocked = grid.occupied
     rows, cols = grid.shape
@@ -42,7 +47,11 @@ def plan_route(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray, *, go
     start_index = int(start_rc[0] * cols + start_rc[1])
     cost, predecessor = dijkstra(grid_graph(blocked, step_factor), indices=start_index, return_predecessors=True)
     cost = cost.reshape(rows, cols) * grid.resolution_m
-    goal_index = _goal_cell(grid, cost, goal_ne, goal_tolerance_m)
+    if goal_cells is not None:
+        reachable = np.asarray(goal_cells, dtype=bool) & np.isfinite(cost)
+        goal_index = int(np.argmin(np.where(reachable, cost, np.inf))) if reachable.any() else None
+    else:
+        goal_index = _goal_cell(grid, cost, goal_ne, goal_tolerance_m)
     if goal_index is None:
         return None
     path = [goal_index]

@@ -6,6 +6,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mission.campaign import (COMMUNICATION_DROPOUT, CONTROLLER_TRACKING, LOW_BATTERY, PERCEPTION_LOSS,
@@ -79,8 +80,12 @@ def test_low_battery_run_returns_home_without_breaking_an_invariant(hop, tmp_pat
     result = run_one(config, seed=3)
     assert (result.outcome, result.cause) == ("aborted", LOW_BATTERY)
     assert result.violations == []
-    modes = [mode for _, mode, airborne in read_tlog(Path(result.log_dir) / "telemetry.tlog").modes if airborne]
-    assert "RTL" in modes and modes.index("RTL") > modes.index("GUIDED")
+    record = read_tlog(Path(result.log_dir) / "telemetry.tlog")
+    modes = [mode for _, mode, airborne in record.modes if airborne]
+    # home on a planned route (GUIDED), then down at home
+    assert "LAND" in modes and modes.index("LAND") > modes.index("GUIDED")
+    home, landed = record.positions[0], record.positions[-1]
+    assert np.hypot(landed[1] - home[1], landed[2] - home[2]) < 0.6
 
 
 def test_a_camera_dropout_over_the_search_is_a_perception_loss(tmp_path):

@@ -12,11 +12,12 @@ from py_trees.common import Access, Status
 
 from mission import blackboard as bb
 from mission.behaviours.approach import ApproachTarget
-from mission.context import Frame, MissionContext
+from mission.context import Frame, MissionContext, SimulatedClock
 from mission.loader import load_mission
 from mission.planning import ApproachPlan
 from mission.proximity import MEMORY_S, DepthProximity, nearest_ahead_m, standing_points_ne
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from perception.obstacle_map import ObstacleMap
 from sim.render import Renderer
 from sim.world import Arena, Person, Site, World
 
@@ -61,16 +62,33 @@ class _Streamer:
         self.paths: list[np.ndarray] = []
         self.stops = 0
 
-    def fly_path(self, waypoints_ned, speed_mps, yaw_rad=None) -> None:
+    def fly_path(self, waypoints_ned, speed_mps, yaw_rad=None, *, face_along=False) -> None:
         self.paths.append(np.asarray(waypoints_ned))
 
-    def stop(self) -> None:
+    def stop(self, hold: bool = True) -> None:
         self.stops += 1
+
+    @property
+    def progress(self) -> tuple[bool, float]:
+        return False, 1.0
+
+
+class _Telemetry:
+    def __init__(self, position_ned: np.ndarray) -> None:
+        self.position_ned = position_ned
+        self.velocity_ned = np.zeros(3)
+        self.yaw_rad = 0.0
+        self.armed = True
+        self.home_ned = np.zeros(3)
 
 
 class _Link:
-    def __init__(self) -> None:
+    """What the behaviours read and send, without a vehicle: a unit test of the rules alone."""
+
+    def __init__(self, position_ned: np.ndarray) -> None:
         self.targets: list[np.ndarray] = []
+        self.telemetry = _Telemetry(position_ned)
+        self.link_lost = False
 
     def send_position_target_ned(self, position_ned, yaw_rad=None, velocity_ned=None) -> None:
         self.targets.append(np.asarray(position_ned, dtype=float))
@@ -81,7 +99,7 @@ class _Planner:
 
     intrinsics = INTRINSICS
 
-    def plan(self, frame, vehicle_ned, goal_ned, standoff_m, altitude_m) -> ApproachPlan:
+    def plan_on_map(self, frame, vehicle_ned, goal_ned, standoff_m, altitude_m, snapshot, keep) -> ApproachPlan:
         end_ned = np.array([goal_ned[0] - standoff_m, goal_ned[1], -altitude_m])
         return ApproachPlan(np.array([vehicle_ned, end_ned]), "direct", goal_ned)
 
@@ -98,15 +116,25 @@ def board():
     return client
 
 
-def _approach(board, vehicle_ned: np.ndarray, goal_error_m: float = 0.8) -> tuple[ApproachTarget, _Streamer, _Link]:
+def _context(vehicle_ned: np.ndarray) -> tuple[MissionContext, _Streamer, _Link]:
     mission = load_mission("missions/accident_response.yaml")
-    streamer, link = _Streamer(), _Link()
+    streamer, link = _Streamer(), _Link(vehicle_ned)
     ctx = MissionContext(mission, link=link, streamer=streamer, planner=_Planner())
-    ctx.latest_frame = _frame(vehicle_ned, NOW_S)
+    ctx.clock = SimulatedClock(lambda: NOW_S)
+    ctx.obstacle_map = ObstacleMap((-5.0, 15.0, -8.0, 8.0), mission.vehicle.altitude_m)
+    frame = _frame(vehicle_ned, NOW_S)
+    ctx.latest_frame = frame
+    ctx.obstacle_map.apply(ctx.obstacle_map.observe(frame.depth_m, INTRINSICS, frame.pose, NOW_S))
+    return ctx, streamer, link
+
+
+def _approach(board, vehicle_ned: np.ndarray, goal_error_m: float = 0.8) -> tuple[ApproachTarget, _Streamer, _Link]:
+    ctx, streamer, link = _context(vehicle_ned)
     # the goal estimate is beyond the person: its stand-off point is inside theirs
-    board.set(bb.target_key("doctor"), {"state": "tracking", "goal_ned": [PERSON_NED[0] + goal_error_m, 0.0, 0.0]})
+    board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S,
+                                        "goal_ned": [PERSON_NED[0] + goal_error_m, 0.0, 0.0]})
     board.set(bb.POSITION_NED, vehicle_ned.tolist())
-    approach = ApproachTarget(ctx, "doctor", 1.0, mission.planner)
+    approach = ApproachTarget(ctx, "doctor", 1.0, ctx.mission.planner)
     return approach, streamer, link
 
 
@@ -123,44 +151,72 @@ def test_a_wrong_goal_is_flown_while_nothing_is_near(board):
     assert approach.status == Status.RUNNING and len(streamer.paths) == 1 and approach.blocked_m is None
 
 
-def test_the_person_inside_the_standoff_stops_an_approach_on_a_wrong_goal(board):
+def test_the_person_inside_the_standoff_backs_the_vehicle_off_and_fails_the_approach(board):
     vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])  # 0.9 m from the person, moving on
     approach, streamer, link = _approach(board, vehicle_ned)
     approach.tick_once()
     assert approach.status == Status.RUNNING and approach.job is None   # no plan towards the person
-    assert approach.blocked_m is not None and approach.blocked_m < 0.8
     assert streamer.paths == [] and streamer.stops >= 1          # never streams towards the person
-    assert link.targets and np.allclose(link.targets[-1], vehicle_ned)   # holds where it is
+    # its own depth puts the body inside the stand-off: it backs off, away from the person ...
+    assert approach.backing_off_ned is not None and "backing off" in approach.feedback_message
+    assert np.linalg.norm(link.targets[-1][:2] - PERSON_NED[:2]) > 1.0
+    # ... and once out there the step fails: it never succeeds inside the stand-off
+    board.set(bb.POSITION_NED, approach.backing_off_ned.tolist())
     board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
     approach.tick_once()
-    # stopped by the person while the estimate puts them near: the approach is done there
-    assert approach.status == Status.SUCCESS and np.allclose(link.targets[-1], vehicle_ned)
+    assert approach.status == Status.FAILURE and "inside the 1 m stand-off" in approach.feedback_message
 
 
-def test_stopped_by_something_far_from_the_goal_estimate_it_holds_without_succeeding(board):
-    vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])
-    approach, streamer, link = _approach(board, vehicle_ned, goal_error_m=1.4)
+def test_a_detection_inside_the_standoff_fails_the_approach_too(board):
+    vehicle_ned = np.array([PERSON_NED[0] - 3.0, 0.0, -1.5])
+    approach, _, _ = _approach(board, vehicle_ned)
+    # the estimate lags at 3 m, but this frame's detection says 0.8 m
+    board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S, "goal_ned": [4.0, 0.0, 0.0],
+                                        "detected_ne": [vehicle_ned[0] + 0.8, 0.0]})
     approach.tick_once()
+    assert approach.backing_off_ned is not None
+
+
+def test_stopped_by_something_far_from_the_goal_estimate_it_plans_round_it_not_holds(board):
+    vehicle_ned = np.array([PERSON_NED[0] - 0.97, 0.0, -1.5])   # the body just inside the guard's reach
+    approach, streamer, link = _approach(board, vehicle_ned)
+    # the estimate is off to the side, 2 m from the vehicle: what stands ahead is someone else
+    board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S, "goal_ned": [4.8, 1.0, 0.0]})
+    approach.tick_once()
+    assert approach.blocked_m is not None and approach.backing_off_ned is None
     board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
-    for _ in range(3):
-        approach.tick_once()
-    assert approach.status == Status.RUNNING and streamer.paths == []
-    assert np.allclose(link.targets[-1], vehicle_ned)
+    approach.tick_once()
+    # not the person it was after: kept out of the next plan, not held on
+    assert approach.status == Status.RUNNING and approach.blocked_m is None
+    assert approach.avoid_ne and np.hypot(approach.avoid_ne[0][0] - PERSON_NED[0], approach.avoid_ne[0][1]) < 0.3
 
 
-def test_a_coast_on_a_wrong_prediction_stops_at_the_person(board):
+def test_the_last_metres_wait_for_a_fresh_sighting(board):
+    vehicle_ned = np.array([PERSON_NED[0] - 2.0, 0.0, -1.5])   # within a metre of the stand-off
+    approach, streamer, link = _approach(board, vehicle_ned, goal_error_m=0.0)
+    board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S - 1.4,
+                                        "goal_ned": PERSON_NED.tolist()})
+    board.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
+    approach.tick_once()
+    assert approach.status == Status.RUNNING and approach.job is None and streamer.paths == []
+    assert "fresh sighting" in approach.feedback_message and np.allclose(link.targets[-1], vehicle_ned)
+
+
+def test_a_coast_keeps_off_the_prediction_by_the_standoff_and_its_spread(board):
     from mission.behaviours.find import CoastToLastKnownGoal
+    from mission.navigation.navigator import Navigator
 
-    vehicle_ned = np.array([PERSON_NED[0] - 0.9, 0.0, -1.5])
-    mission = load_mission("missions/accident_response.yaml")
-    streamer, link = _Streamer(), _Link()
-    ctx = MissionContext(mission, link=link, streamer=streamer, planner=_Planner())
-    ctx.latest_frame = _frame(vehicle_ned, NOW_S)
+    vehicle_ned = np.array([0.0, 0.0, -1.5])
+    ctx, streamer, link = _context(vehicle_ned)
+    ctx.navigator = Navigator(ctx)
     board.set(bb.POSITION_NED, vehicle_ned.tolist())
     board.set(bb.target_key("doctor"), {"state": "coasting", "last_seen_s": NOW_S - 1.0,
-                                        "goal_ned": [PERSON_NED[0] + 0.8, 0.0, 0.0]})
+                                        "goal_ned": PERSON_NED.tolist(),
+                                        "covariance_ne": [[0.36, 0.0], [0.0, 0.36]]})   # σ = 0.6 m
     coast = CoastToLastKnownGoal(ctx, "doctor", 8.0, 1.0)
-    for _ in range(2):
-        coast.tick_once()
-    assert coast.status == Status.RUNNING and streamer.paths == []
-    assert np.allclose(link.targets[-1], vehicle_ned)
+    coast.tick_once()
+    ctx.finish_computing()
+    coast.tick_once()
+    assert coast.status == Status.RUNNING and streamer.paths
+    end_ne = streamer.paths[-1][-1][:2]
+    assert np.linalg.norm(end_ne - PERSON_NED[:2]) >= 1.0 + 2 * 0.6 - 0.15

@@ -62,19 +62,20 @@ def test_lost_link_mid_mission_ends_in_rtl_or_land(tmp_path):
     assert saved["safety_events"][0]["guard"] == "Link alive"
 
 
-def test_battery_below_minimum_ends_in_rtl(tmp_path):
+def test_battery_below_minimum_flies_home_and_lands(tmp_path):
     # the pack drains about 1 % per 13 s of hover: 98 % is crossed on the way to the hospital
     summary, state = fly(mission_file(tmp_path, min_battery_pct=98), tmp_path / "log")
     assert summary["outcome"] == "aborted" and exit_code(summary) == 1
     assert "battery" in summary["reason"]
-    assert state.mode == "RTL" and not state.armed and near_home(state)
+    # home on a planned route, then down there (the autopilot's RTL would fly a blind straight line)
+    assert state.mode == "LAND" and not state.armed and near_home(state)
     steps = {s["name"]: s["result"] for s in summary["steps"]}
     assert "preempted" in steps.values() and "4 return to launch" not in steps
     # no hold on a low battery: the return is under way in the tick the guard tripped
     ticks = read_tree_log(tmp_path / "log" / "tree.jsonl")
     tripped = next(t for t in ticks if any(n["name"].startswith("Battery above") and n["status"] == "FAILURE"
                                            for n in t["nodes"]))
-    returning = next(t for t in ticks if any(n["name"] == "Return to launch (safe state)" and n["status"] == "RUNNING"
+    returning = next(t for t in ticks if any(n["name"] == "Fly home (safe state)" and n["status"] == "RUNNING"
                                              for n in t["nodes"]))
     assert returning["tick"] - tripped["tick"] <= 1
 
@@ -84,7 +85,7 @@ def test_person_never_found_fails_the_step_and_lands_safe(tmp_path):
     assert summary["outcome"] == "aborted" and exit_code(summary) == 1
     find = next(s for s in summary["steps"] if s["kind"] == "find")
     assert find["result"] == "failed" and "timed out" in find["message"]
-    assert state.mode == "RTL" and not state.armed and near_home(state)
+    assert state.mode == "LAND" and not state.armed and near_home(state)
 
 
 def test_preflight_refuses_with_one_message_and_never_arms(tmp_path):

@@ -55,7 +55,11 @@ def test_guards_sit_above_the_steps_and_the_safe_state_follows(mission):
     guards, steps = fly.children
     assert [g.name for g in guards.children] == ["Link alive", "Autopilot flying", "Battery above 30%", "Inside geofence"]
     assert steps.children[0].name == "Preflight check"
-    assert [c.name for c in safe.children] == ["Hold 2 s", "Return to launch (safe state)"]
+    hold, leave = safe.children
+    assert (hold.name, leave.name) == ("Hold 2 s", "Leave safely")
+    home, land_here = leave.children     # home on a planned route and down, or else down where it is
+    assert [c.name for c in home.children] == ["Fly home (safe state)", "Land at home (safe state)"]
+    assert land_here.name == "Land (safe state)"
 
 
 def test_find_falls_back_tracked_coast_search_fail(mission):

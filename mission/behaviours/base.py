@@ -1,6 +1,7 @@
 """The base of every mission behaviour: the context, blackboard access and worker jobs."""
 from __future__ import annotations
 
+import functools
 from concurrent.futures import Future
 from typing import Any, Callable, Iterable
 
@@ -10,7 +11,7 @@ from py_trees.common import Access, Status
 
 from mission import blackboard as bb
 from mission.context import MissionContext
-from mission.proximity import DepthProximity
+from mission.proximity import DepthProximity, travel_heading_rad
 
 
 class MissionBehaviour(py_trees.behaviour.Behaviour):
@@ -42,6 +43,10 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
     def altitude_m(self) -> float:
         return -float(self.position_ned()[2])
 
+    def travel_heading_rad(self) -> float:
+        """Where the vehicle is going: its velocity's heading, or the camera's while it hovers."""
+        return travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))
+
     def standoff_intrusion_m(self, position_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float) -> float | None:
         """How far ahead the latest depth frame shows a body inside the stand-off, in the direction
         of travel (or of the camera, when hovering); None when nothing is, or with no planner's
@@ -49,17 +54,25 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
         if self.ctx.planner is None:
             return None
         if self._proximity is None:
-            self._proximity = DepthProximity(self.ctx.planner.intrinsics)
+            self._proximity = DepthProximity(self.ctx.planner.intrinsics, self.ctx.mission.vehicle.altitude_m)
         return self._proximity.inside_standoff_m(self.ctx.latest_frame, position_ned,
                                                  self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]),
                                                  self.read(bb.YAW_RAD, 0.0), self.now_s(), goal_ned, standoff_m)
 
 
+    def retried(self, attempt: int, error: BaseException, backoff_s: float) -> None:
+        """A command of this behaviour's was refused for now or went unanswered: say so (the
+        summary's events and the log), it goes again after ``backoff_s``."""
+        self.ctx.record(event="retry", behaviour=self.name, attempt=attempt, error=str(error),
+                        backoff_s=backoff_s)
+
+
 class Job:
     """One piece of slow work running beside the tree, polled from ``update()``."""
 
-    def __init__(self, ctx: MissionContext, fn: Callable[..., Any], *args: Any, compute: bool = False) -> None:
-        self.future: Future = ctx.submit(fn, *args, compute=compute)
+    def __init__(self, ctx: MissionContext, fn: Callable[..., Any], *args: Any, compute: bool = False,
+                 **kwargs: Any) -> None:
+        self.future: Future = ctx.submit(functools.partial(fn, **kwargs) if kwargs else fn, *args, compute=compute)
 
     @property
     def running(self) -> bool:

@@ -14,16 +14,19 @@ from py_trees.common import Status
 from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
 from mission.context import MissionContext
-from mission.geometry import clip_to_fence, standoff_point_inside, yaw_towards_rad
-from mission.perception_loop import frame_blind
+from mission.geometry import clip_to_fence, standoff_point_inside
+from mission.navigation.navigator import Leg, NavState
 from mission.schema import Geofence
 
 TRACKING = "tracking"
 COASTING = "coasting"
-# Re-send the coasting path only when the predicted goal has moved this far: a new path
-# restarts the streamer's carrot.
-COAST_REPATH_M = 0.2
-STANDOFF_MARGIN_M = 0.1
+# A predicted person is kept at the stand-off plus twice the prediction's spread, and at least
+# this much beyond it; the search pattern keeps at most SEARCH_SPREAD_CAP_M beyond (a spread of
+# metres says the estimate is lost, not that the person fills the room).
+COAST_MARGIN_M = 0.5
+SEARCH_SPREAD_CAP_M = 1.0
+COAST_TOLERANCE_M = 1.0
+SEARCH_TOLERANCE_M = 0.8
 
 
 class LookFor(MissionBehaviour):
@@ -53,11 +56,13 @@ class TargetTracked(MissionBehaviour):
 
 
 class CoastToLastKnownGoal(MissionBehaviour):
-    """While the target is hidden, fly towards its predicted goal (never inside the stand-off).
+    """While the target is hidden, fly towards its predicted goal, never nearer than the
+    stand-off plus twice the prediction's spread (at least ``COAST_MARGIN_M``): a prediction is
+    not a sighting, and only a fresh one lets the approach close in.
 
-    Bounded: it fails once the target has been unseen for longer than ``coast_s``. The predicted
-    goal may be wrong, so the depth proximity guard (:mod:`mission.proximity`) also watches the
-    way ahead: anything inside the stand-off there stops the coast, which then holds.
+    The leg is planned and guarded like every other (:mod:`mission.navigation.navigator`), with
+    the predicted person kept out of it at that distance. Bounded: it fails once the target has
+    been unseen for longer than ``coast_s``. Arrived, it waits there for the person to show.
     """
 
     def __init__(self, ctx: MissionContext, role: str, coast_s: float, standoff_m: float) -> None:
@@ -65,12 +70,10 @@ class CoastToLastKnownGoal(MissionBehaviour):
         self.role = role
         self.coast_s = coast_s
         self.standoff_m = standoff_m
-        self.flying_to_ne: np.ndarray | None = None
-        self.hold_ned: np.ndarray | None = None      # where the guard stopped the coast
+        self.begun = False
 
     def initialise(self) -> None:
-        self.flying_to_ne = None
-        self.hold_ned = None
+        self.begun = False
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
@@ -82,33 +85,34 @@ class CoastToLastKnownGoal(MissionBehaviour):
             self.feedback_message = f"unseen for {unseen_s:.1f} s: stop coasting"
             return Status.FAILURE
         goal_ned = np.asarray(target["goal_ned"], dtype=float)
-        position_ned = self.position_ned()
-        if self.hold_ned is None and self._blocked(position_ned, goal_ned):
-            self.ctx.stop_flying()
-            self.hold_ned = position_ned.copy()
-        if self.hold_ned is not None:
-            self.ctx.link.send_position_target_ned(self.hold_ned, yaw_rad=yaw_towards_rad(self.hold_ned, goal_ned))
-            self.feedback_message = f"holding: something inside the stand-off ahead, unseen for {unseen_s:.1f} s"
-            return Status.RUNNING
-        aim_ned = standoff_point_inside(goal_ned, position_ned, self.standoff_m + STANDOFF_MARGIN_M,
-                                        self.ctx.mission.safety.geofence)
-        if self.flying_to_ne is None or np.linalg.norm(aim_ned[:2] - self.flying_to_ne) > COAST_REPATH_M:
-            self.ctx.streamer.fly_path(np.array([position_ned, aim_ned]), self.ctx.mission.vehicle.speed_mps,
-                                       yaw_rad=yaw_towards_rad(position_ned, goal_ned))
-            self.flying_to_ne = aim_ned[:2].copy()
-        self.feedback_message = f"coasting, unseen for {unseen_s:.1f} s"
+        keep_m = self.standoff_m + max(COAST_MARGIN_M, 2.0 * spread_m(target))
+        aim_ned = standoff_point_inside(goal_ned, self.position_ned(), keep_m, self.ctx.mission.safety.geofence)
+        leg = Leg((float(aim_ned[0]), float(aim_ned[1])), f"last known {self.role}", COAST_TOLERANCE_M,
+                  ((float(goal_ned[0]), float(goal_ned[1]), keep_m - 0.1),))
+        if not self.begun:
+            self.ctx.navigator.begin(leg)
+            self.begun = True
+        else:
+            self.ctx.navigator.retarget(leg)
+        status = self.ctx.navigator.update()
+        if status.state == NavState.BLOCKED:
+            self.feedback_message = f"coasting: {status.message}"
+            return Status.FAILURE
+        waiting = ", waiting for a sighting" if status.state == NavState.ARRIVED else ""
+        self.feedback_message = f"coasting, unseen for {unseen_s:.1f} s, {keep_m:.1f} m off the prediction{waiting}"
         return Status.RUNNING
-
-    def _blocked(self, position_ned: np.ndarray, goal_ned: np.ndarray) -> bool:
-        ahead_m = self.standoff_intrusion_m(position_ned, goal_ned, self.standoff_m)
-        if ahead_m is None:
-            return False
-        self.ctx.record(event="proximity", role=self.role, ahead_m=round(ahead_m, 3))
-        return True
 
     def terminate(self, new_status: Status) -> None:
         if self.status == Status.RUNNING:
-            self.ctx.stop_flying()
+            self.ctx.navigator.halt()
+
+
+def spread_m(target: dict) -> float:
+    """The prediction's spread: the standard deviation along its longest axis (0 if unknown)."""
+    covariance = target.get("covariance_ne")
+    if covariance is None:
+        return 0.0
+    return float(math.sqrt(max(0.0, float(np.max(np.linalg.eigvalsh(np.asarray(covariance, dtype=float)))))))
 
 
 class YawScan(MissionBehaviour):
@@ -153,60 +157,62 @@ class YawScan(MissionBehaviour):
 
 class ExpandingSquare(MissionBehaviour):
     """Fly an expanding square around a site (legs 1, 1, 2, 2, 3, 3, ... × spacing), inside the
-    fence, one leg at a time with the camera facing along the leg."""
+    fence, one corner at a time, each leg planned and guarded (:mod:`mission.navigation.navigator`)
+    and flown facing along it. A corner the way leaves no route to (inside a shelf, behind a
+    wall) is skipped: the pattern is for looking, not for reaching every point of it. The
+    person sought, if ever seen, is kept at the stand-off plus a margin from where they were."""
 
     def __init__(self, ctx: MissionContext, site: str, site_ne: tuple[float, float], *, spacing_m: float = 1.5,
-                 legs: int = 8, fence: Geofence | None = None) -> None:
-        super().__init__(f"Expanding square around {site}", ctx)
+                 legs: int = 8, fence: Geofence | None = None, role: str | None = None,
+                 standoff_m: float = 1.0) -> None:
+        super().__init__(f"Expanding square around {site}", ctx,
+                         reads=(bb.target_key(role),) if role is not None else ())
+        self.site = site
         self.site_ne = np.asarray(site_ne, dtype=float)
         self.spacing_m = spacing_m
         self.legs = legs
         self.fence = fence
-        self.corners_ned = np.zeros((0, 3))
+        self.role = role
+        self.standoff_m = standoff_m
+        self.corners_ne = np.zeros((0, 2))
         self.leg = 0
-        self.holding_blind = False
+        self.skipped = 0
 
     def initialise(self) -> None:
-        down_m = -self.ctx.mission.vehicle.altitude_m
-        points_ne = clip_to_fence(square_pattern_ne(self.site_ne, self.spacing_m, self.legs), self.fence)
-        self.corners_ned = np.column_stack([points_ne, np.full(len(points_ne), down_m)])
+        self.corners_ne = clip_to_fence(square_pattern_ne(self.site_ne, self.spacing_m, self.legs), self.fence)
         self.leg = 0
-        self.holding_blind = False
-        self._fly_leg()
+        self.skipped = 0
+        self._begin_leg()
 
-    def _fly_leg(self) -> None:
-        start_ned = self.position_ned() if self.leg == 0 else self.corners_ned[self.leg - 1]
-        end_ned = self.corners_ned[self.leg]
-        yaw_rad = (yaw_towards_rad(start_ned, end_ned) if np.linalg.norm(end_ned[:2] - start_ned[:2]) > 0.1
-                   else float(self.read(bb.YAW_RAD, 0.0)))
-        self.ctx.streamer.fly_path(np.array([self.position_ned(), end_ned]), self.ctx.mission.vehicle.speed_mps,
-                                   yaw_rad=yaw_rad)
+    def _begin_leg(self) -> None:
+        avoid = ()
+        target = (self.read(bb.target_key(self.role)) or {}) if self.role is not None else {}
+        if target.get("goal_ned") is not None:
+            keep_m = self.standoff_m + min(SEARCH_SPREAD_CAP_M, max(COAST_MARGIN_M, 2.0 * spread_m(target)))
+            avoid = ((float(target["goal_ned"][0]), float(target["goal_ned"][1]), keep_m),)
+        corner = self.corners_ne[self.leg]
+        self.ctx.navigator.begin(Leg((float(corner[0]), float(corner[1])),
+                                     f"corner {self.leg + 1} of the search", SEARCH_TOLERANCE_M, avoid))
 
     def update(self) -> Status:
-        if frame_blind(self.ctx.latest_frame):
-            # A pattern flown without eyes can take the vehicle into the very person it looks
-            # for: hold until the camera sees again (the step's time limit ends a long blackout).
-            if not self.holding_blind:
-                self.ctx.stop_flying()
-                self.holding_blind = True
-            self.feedback_message = "camera blind: holding"
-            return Status.RUNNING
-        if self.holding_blind:
-            self.holding_blind = False
-            self._fly_leg()
-        done, remaining_m = self.ctx.streamer.progress
-        if done:
+        status = self.ctx.navigator.update()
+        if status.done:
+            if status.state == NavState.BLOCKED:
+                self.skipped += 1
+                self.ctx.record(event="corner skipped", step=self.name, message=status.message)
             self.leg += 1
-            if self.leg >= len(self.corners_ned):
-                self.feedback_message = "pattern flown"
+            if self.leg >= len(self.corners_ne):
+                self.feedback_message = "pattern flown" + (f" ({self.skipped} corners out of reach)"
+                                                           if self.skipped else "")
                 return Status.SUCCESS
-            self._fly_leg()
-        self.feedback_message = f"searching, leg {self.leg + 1} of {len(self.corners_ned)}"
+            self._begin_leg()
+            status = self.ctx.navigator.update()
+        self.feedback_message = f"searching, leg {self.leg + 1} of {len(self.corners_ne)}: {status.message}"
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
         if self.status == Status.RUNNING:
-            self.ctx.stop_flying()
+            self.ctx.navigator.halt()
 
 
 class NotFound(MissionBehaviour):

@@ -1,7 +1,9 @@
 """The check before take-off: what the autopilot says about itself, against what the mission needs.
 
 It reads the position estimate, the battery, the gripper (``GRIP_ENABLE`` and a servo output
-with the gripper function), the GCS failsafe, and ``RTL_ALT`` against the arena ceiling, and
+with the gripper function), the GCS failsafe (and its timeout, which sets how long a quiet link
+is ridden out), the speeds the autopilot's own return would fly (``WPNAV_SPEED``,
+``RTL_SPEED``) against the mission's limit, and ``RTL_ALT`` against the arena ceiling, and
 refuses with one message listing everything that is wrong.
 """
 from __future__ import annotations
@@ -18,6 +20,9 @@ SERVO_FUNCTION_GRIPPER = 28
 SERVO_OUTPUTS = 16
 # RTL climbs to RTL_ALT; indoors it must stay this far under the ceiling.
 CEILING_CLEARANCE_M = 0.3
+# A quiet link is ridden out until this long before the autopilot's GCS failsafe acts: its
+# heartbeat-based timer and the executive's message-based one start a heartbeat apart.
+RIDE_OUT_MARGIN_S = 1.0
 
 
 class PreflightCheck(MissionBehaviour):
@@ -61,6 +66,9 @@ class PreflightCheck(MissionBehaviour):
             # the failsafe only watches heartbeats from that system: it must be us
             problems.append(f"the GCS failsafe watches system {int(link.get_param('MAV_GCS_SYSID'))}, not this "
                             f"link's {link.source_system} (set MAV_GCS_SYSID {link.source_system})")
+        else:
+            problems += self._ride_out(link.get_param("FS_GCS_TIMEOUT"))
+        problems += _return_speed(link, mission.safety.max_speed_mps)
         fence = mission.safety.geofence
         if fence is not None:
             rtl_alt_m = link.get_param("RTL_ALT") / 100.0
@@ -68,6 +76,37 @@ class PreflightCheck(MissionBehaviour):
                 problems.append(f"RTL_ALT {rtl_alt_m:g} m would climb into the {fence.ceiling_m:g} m ceiling "
                                 f"(set RTL_ALT at most {int((fence.ceiling_m - CEILING_CLEARANCE_M) * 100)})")
         return problems
+
+
+    def _ride_out(self, gcs_timeout_s: float) -> list[str]:
+        """Set how long a quiet link is ridden out: until a second before the autopilot's GCS
+        failsafe (FS_GCS_TIMEOUT) would act, or the mission's ``link_ride_out_s`` if shorter."""
+        safety = self.ctx.mission.safety
+        window_s = max(safety.link_timeout_s, gcs_timeout_s - RIDE_OUT_MARGIN_S)
+        if safety.link_ride_out_s is not None:
+            if safety.link_ride_out_s >= gcs_timeout_s:
+                return [f"safety.link_ride_out_s {safety.link_ride_out_s:g} s is not under the autopilot's "
+                        f"FS_GCS_TIMEOUT {gcs_timeout_s:g} s: its failsafe would act while the mission waits"]
+            window_s = max(safety.link_timeout_s, safety.link_ride_out_s)
+        self.ctx.link_ride_out_s = window_s
+        return []
+
+
+def _return_speed(link, max_speed_mps: float) -> list[str]:
+    """The autopilot's own return (its RTL, a failsafe's) flies at RTL_SPEED, or WPNAV_SPEED when
+    that is 0 (ArduCopter's default: 1000 cm/s): it must keep the mission's speed limit too."""
+    wpnav_cms = link.get_param("WPNAV_SPEED")
+    rtl_cms = link.get_param("RTL_SPEED")
+    return_cms = rtl_cms if rtl_cms > 0 else wpnav_cms
+    limit_cms = int(max_speed_mps * 100)
+    problems = []
+    if wpnav_cms > limit_cms:
+        problems.append(f"WPNAV_SPEED {wpnav_cms:g} cm/s is over safety.max_speed_mps "
+                        f"{max_speed_mps:g} m/s (set WPNAV_SPEED at most {limit_cms})")
+    if return_cms > limit_cms and rtl_cms > 0:
+        problems.append(f"RTL_SPEED {rtl_cms:g} cm/s would return faster than safety.max_speed_mps "
+                        f"{max_speed_mps:g} m/s (set RTL_SPEED at most {limit_cms})")
+    return problems
 
 
 def _has_gripper_output(link) -> bool:

@@ -13,6 +13,8 @@ from mission.geometry import clip_to_fence
 from mission.navigation.navigator import Leg, NavState
 
 ALTITUDE_TOLERANCE_M = 0.1
+# Temporary refusals and unanswered commands are tried again for this long (vehicle seconds).
+COMMAND_BUDGET_S = 10.0
 # A site the clearance keeps the vehicle from is flown to the nearest point it allows within this.
 SITE_TOLERANCE_M = 1.0
 HOME_TOLERANCE_M = 0.5
@@ -31,8 +33,8 @@ class Takeoff(MissionBehaviour):
 
     def _take_off(self) -> None:
         link = self.ctx.link
-        link.set_mode("GUIDED")
-        link.arm()
+        link.retrying(lambda: link.set_mode("GUIDED"), what="GUIDED", budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
+        link.retrying(link.arm, what="arming", budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
         link.takeoff(self.target_altitude_m)
 
     def update(self) -> Status:
@@ -191,7 +193,8 @@ class Hold(MissionBehaviour):
 
 
 class Grip(MissionBehaviour):
-    """Command the gripper and wait for the autopilot's acknowledgement."""
+    """Command the gripper and wait for the autopilot's acknowledgement; a temporary refusal or
+    no answer is tried again for up to ``COMMAND_BUDGET_S`` (:mod:`flight.retry`)."""
 
     def __init__(self, ctx: MissionContext, grab: bool) -> None:
         super().__init__("Grab" if grab else "Release", ctx, writes=(bb.GRIPPER_HOLDING,))
@@ -199,7 +202,9 @@ class Grip(MissionBehaviour):
         self.job: Job | None = None
 
     def initialise(self) -> None:
-        self.job = Job(self.ctx, self.ctx.link.gripper, self.grab)
+        link = self.ctx.link
+        self.job = Job(self.ctx, link.retrying, lambda: link.gripper(self.grab), what=self.name,
+                       budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
 
     def update(self) -> Status:
         status = self.job.poll("gripper acknowledgement", self)
@@ -241,7 +246,9 @@ class EndFlight(MissionBehaviour):
             return Status.SUCCESS
         if self.job is None and self.read(bb.LINK_OK, True):
             self.ctx.expected_modes = (*self.ctx.expected_modes, self.mode)   # both, until it shows
-            self.job = Job(self.ctx, self.ctx.link.rtl if self.mode == "RTL" else self.ctx.link.land)
+            link = self.ctx.link
+            self.job = Job(self.ctx, link.retrying, link.rtl if self.mode == "RTL" else link.land, what=self.mode,
+                           budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
         if self.job is None or (not self.job.running and self.job.error is not None):
             self.job = None
             if self.now_s() - self.start_s > self.LINK_WAIT_S:

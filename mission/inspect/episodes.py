@@ -46,7 +46,8 @@ class StepRun:
 
 @dataclass(frozen=True)
 class Fallback:
-    kind: str                  # coast, search, replan, timeout, not found, safety, safe state
+    kind: str                  # coast, search, replan, timeout, not found, safety, safe state, and
+                               # the transit's: guard, look, blocked, link quiet, retry, ...
     start_s: float
     end_s: float | None
     step: str | None           # the step it happened in
@@ -128,6 +129,12 @@ def fallbacks(history: TreeHistory, summary: dict) -> list[Fallback]:
         elif node.cls == NotFound.__name__:
             add("not found", change.time_s, None, change.message)
     found.extend(_replans(summary, runs))
+    for event in summary.get("transit_events", []):
+        text = {"guard": lambda e: f"stopped on {e['leg']}: {e['reason']}",
+                "look": lambda e: f"no way yet to {e['leg']}: looked {e['heading_deg']}°",
+                "blocked": lambda e: e["message"]}.get(event["event"], lambda e: ", ".join(
+                    f"{k} {v}" for k, v in e.items() if k not in ("time_s", "event")))(event)
+        add(event["event"], float(event["time_s"]), None, text)
     return sorted(found, key=lambda fallback: fallback.start_s)
 
 

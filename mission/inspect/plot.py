@@ -74,6 +74,12 @@ def _within(stretches: list[episodes.Interval], time_s: float) -> bool:
     return any(s.start_s <= time_s and (s.end_s is None or time_s <= s.end_s) for s in stretches)
 
 
+def transit_routes(log: FlightLog) -> list[np.ndarray]:
+    """The waypoints (N×3, NED) of every transit route the navigator flew."""
+    return [np.asarray(route["waypoints_ned"], dtype=float) for _, route in log.history.key_changes(bb.ROUTE)
+            if isinstance(route, dict) and route.get("waypoints_ned")]
+
+
 def planned_paths(log: FlightLog) -> list[np.ndarray]:
     """The waypoints (N×3, NED) of every approach path the tree flew."""
     return [np.asarray(plan["waypoints_ned"], dtype=float) for _, plan in log.history.key_changes(bb.PLAN)
@@ -109,6 +115,9 @@ def _draw_flight(ax: plt.Axes, log: FlightLog, world, colours: dict[str, str]) -
     """The world, the planned paths, the goal estimates and the track."""
     if world is not None:
         _draw_world(ax, world, colours, end_s=log.history.times_s[-1])
+    for i, route_ned in enumerate(transit_routes(log)):
+        ax.plot(route_ned[:, 1], route_ned[:, 0], color="tab:purple", lw=0.6, alpha=0.35, ls="--", zorder=3,
+                label="planned routes" if i == 0 else None)
     for i, path_ned in enumerate(planned_paths(log)):
         ax.plot(path_ned[:, 1], path_ned[:, 0], color="tab:cyan", lw=0.8, alpha=0.6, zorder=3,
                 label="planned paths" if i == 0 else None)

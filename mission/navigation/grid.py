@@ -14,8 +14,11 @@ What keeps what away:
 - cells near anything blocked cost more (``EDGE_COST`` within ``EDGE_MARGIN_M``): routes keep
   to the middle of a gap.
 
-The vehicle's own cell and a small disc round it are always free: a vehicle that a walker or a
-drifted estimate put inside a margin must be able to plan its way out.
+A vehicle inside a margin (an approach ends inside the margin kept from people in transit; a
+walker or a drifted estimate puts it inside one) must be able to plan its way out, never further
+in: the part of the margins it stands in that lies outside the hard limits (``hard_clearance_m``
+from obstacles, ``person_hard_m`` from people) is free, at ``ESCAPE_COST`` a cell, so the route
+leaves it by the shortest way.
 """
 from __future__ import annotations
 
@@ -40,6 +43,8 @@ EDGE_COST = 2.0
 EDGE_MARGIN_M = 0.4
 WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round them
 START_FREE_M = 0.3
+BODY_RADIUS_M = 0.25        # a person's body round its centre (sim.world_model.PERSON_RADIUS_M)
+ESCAPE_COST = 5.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,11 @@ class KeepOut:
     fence: Geofence | None = None
     people_ne: tuple[tuple[float, float], ...] = field(default=())   # people seen, by the detector
     discs: tuple[tuple[float, float, float], ...] = field(default=())  # (north, east, radius): more to keep from
+    # (north, east, radius): what the map and the detector show there is not kept from (the
+    # person an approach goes to: their own disc, in ``discs``, says how near)
+    spare: tuple[tuple[float, float, float], ...] = field(default=())
+    hard_clearance_m: float = 0.0         # never nearer things than this, even to get out (0: clearance_m)
+    person_hard_m: float = 0.0            # never nearer people (and discs) than this (0: person_m)
 
 
 @dataclass(frozen=True)
@@ -67,17 +77,49 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
     occupied = snapshot.occupied[window]
     origin_ne = snapshot.origin_ne + np.array([window[0].start, window[1].start]) * resolution_m
     like = FloorGrid(occupied, origin_ne, resolution_m)
+    spared = np.zeros(occupied.shape, dtype=bool)
+    for north, east, radius_m in keep.spare:
+        spared |= _discs(like, [(north, east)], radius_m)
+    occupied = occupied & ~spared
     people = person_sized(occupied, snapshot.top_m[window], resolution_m)
-    blocked = inflate(occupied, keep.clearance_m, resolution_m) | inflate(people, keep.person_m, resolution_m)
-    blocked |= _discs(like, keep.people_ne, keep.person_m)
-    for north, east, radius_m in keep.discs:
-        blocked |= _discs(like, [(north, east)], radius_m)
-    if keep.fence is not None:
-        blocked |= ~_inside_fence(like, keep.fence)
+    people_ne = [ne for ne in keep.people_ne
+                 if not any(np.hypot(ne[0] - n, ne[1] - e) < r for n, e, r in keep.spare)]
+    hard_m = keep.hard_clearance_m or keep.clearance_m
+    person_hard_m = keep.person_hard_m or keep.person_m
+    blocked, hard = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m)
+                     for clearance_m, person_m in ((keep.clearance_m, keep.person_m), (hard_m, person_hard_m)))
     blocked &= ~_discs(like, [tuple(start_ne)], START_FREE_M)
+    escape = _escape(blocked & ~hard, like.cells_of(start_ne)[0])
+    blocked &= ~escape
     grid = like.with_occupied(blocked)
     known = snapshot.known[window]
-    return PlanningGrid(grid, cost_map(blocked, known, resolution_m), known)
+    extra_cost = cost_map(blocked, known, resolution_m) + ESCAPE_COST * escape
+    return PlanningGrid(grid, extra_cost, known)
+
+
+def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne, discs, fence: Geofence | None,
+           clearance_m: float, person_m: float) -> np.ndarray:
+    """Everything blocked with obstacles grown by ``clearance_m`` and people by ``person_m`` (the
+    discs keep their radius: they are limits already)."""
+    resolution_m = like.resolution_m
+    # the depth shows a body's surface, its centre (where the stand-off is measured) is behind it
+    blocked = inflate(occupied, clearance_m, resolution_m) | inflate(people, person_m - BODY_RADIUS_M, resolution_m)
+    blocked |= _discs(like, people_ne, person_m)
+    for north, east, radius_m in discs:
+        blocked |= _discs(like, [(north, east)], radius_m)
+    if fence is not None:
+        blocked |= ~_inside_fence(like, fence)
+    return blocked
+
+
+def _escape(margin: np.ndarray, start_rc: np.ndarray) -> np.ndarray:
+    """The cells of ``margin`` connected to the start cell (none when the start is not in it)."""
+    rows, cols = margin.shape
+    r, c = int(start_rc[0]), int(start_rc[1])
+    if not (0 <= r < rows and 0 <= c < cols) or not margin[r, c]:
+        return np.zeros(margin.shape, dtype=bool)
+    labels, _ = ndimage.label(margin, structure=np.ones((3, 3), dtype=bool))
+    return labels == labels[r, c]
 
 
 def cost_map(blocked: np.ndarray, known: np.ndarray, resolution_m: float) -> np.ndarray:

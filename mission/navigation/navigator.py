@@ -17,7 +17,8 @@ return home, the safe state's return) hands the :class:`Navigator` a :class:`Leg
    ``hard_clearance_m`` of something the map holds, or the latest depth frame shows something
    in the band closer ahead than the stopping distance (as ArduCopter's proximity avoidance stops
    at its margin), the vehicle stops where it is and plans again. A camera gone dark, or frames
-   that stop coming, stop it too until they return.
+   that stop coming, stop it too until they return (or ``BLIND_GIVE_UP_S`` passes: the leg is
+   blocked).
 5. **Look round** when no route exists: turn to ``LOOK_HEADINGS_DEG`` off the goal's bearing,
    each time with a fresh frame and a new plan; when none of them shows a way, the leg is
    ``blocked`` and the behaviour fails into the safe state (or skips the point).
@@ -31,7 +32,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+import py_trees
 
+from mission import blackboard as bb
 from mission.geometry import continue_from, horizontal_distance_m
 from mission.navigation.grid import KeepOut, planning_grid
 from mission.proximity import nearest_ahead_m
@@ -49,6 +52,7 @@ LOOKAHEAD_M = 1.2
 ARRIVE_M = 0.35
 HEADING_POINT_M = 0.6         # the route's heading is measured to its point this far along
 BLIND_AFTER_S = 1.5           # no frame for this long: the camera is as good as dark
+BLIND_GIVE_UP_S = 10.0        # blind this long, the leg is given up (its step fails safe)
 BRAKING_MPS2 = 1.0
 TURN_TIMEOUT_S = 15.0         # a turn that never completes (wind, a stuck yaw) is a failed look
 MAX_TURNS = 2                 # turns to look in a row before the vehicle flies (and turns as it goes)
@@ -90,6 +94,8 @@ class NavStatus:
 class Navigator:
     def __init__(self, ctx: MissionContext) -> None:
         self.ctx = ctx
+        self._board = py_trees.blackboard.Client(name="Navigator")
+        self._board.register_key(key=bb.ROUTE, access=py_trees.common.Access.WRITE)
         mission = ctx.mission
         self.speed_mps = mission.vehicle.speed_mps
         self.altitude_m = mission.vehicle.altitude_m
@@ -101,7 +107,8 @@ class Navigator:
         self.message = ""
         self.plans = 0
         self._job = None
-        self._job_leg: Leg | None = None
+        self._leg_id = 0              # begin() starts a new leg; retarget() keeps the leg's id
+        self._job_leg_id = -1
         self._route: Route | None = None
         self._route_ned: np.ndarray | None = None
         self._planned_s = -math.inf
@@ -113,26 +120,40 @@ class Navigator:
         self._turns = 0                # turns to look in a row, without flying in between
         self._stops: list[np.ndarray] = []   # where the guard stopped the vehicle, lately
         self._guard_frame_s = -math.inf
+        self._blind_since_s: float | None = None
 
     # --- the behaviours' side ---------------------------------------------------------------------
 
     def begin(self, leg: Leg) -> None:
         """Start a new leg (dropping whatever the last one was doing)."""
         self.leg = leg
+        self._leg_id += 1
         self._route = self._route_ned = None
         self._look = 0
         self._turns = 0
         self._stops = []
+        self._blind_since_s = None
         self._job = None
         self._hold_here()
         self._set(NavState.PLANNING, f"planning to {leg.label}")
 
-    def retarget(self, goal_ne: tuple[float, float], moved_m: float = 0.3) -> None:
-        """The leg's goal moved (a predicted person): plan again when it moved ``moved_m``."""
-        if self.leg is None or math.dist(goal_ne, self.leg.goal_ne) < moved_m:
+    def retarget(self, leg: Leg, moved_m: float = 0.3) -> None:
+        """The leg's goal moved (a predicted person): once it moved ``moved_m``, fly on and plan
+        again for the new one (a leg not begun yet begins)."""
+        if self.leg is None or self.state in (NavState.ARRIVED, NavState.BLOCKED):
+            self.begin(leg)
             return
-        self.leg = Leg(goal_ne, self.leg.label, self.leg.tolerance_m, self.leg.avoid_ne)
+        if math.dist(leg.goal_ne, self.leg.goal_ne) < moved_m:
+            return
+        self.leg = leg
         self._planned_s = -math.inf
+
+    def resume(self) -> None:
+        """The link is back after a quiet spell (the streamer was stopped): plan afresh from here."""
+        if self.leg is not None and self.state not in (NavState.ARRIVED, NavState.BLOCKED):
+            self._job = None
+            self._hold_here()
+            self._set(NavState.PLANNING, f"link back: planning to {self.leg.label}")
 
     def halt(self) -> None:
         """Stop the leg and hold where the vehicle is."""
@@ -152,9 +173,15 @@ class Navigator:
         if self.state in (NavState.ARRIVED, NavState.BLOCKED):
             return NavStatus(self.state, self.message)
         if self._blind(now_s):
+            if self._blind_since_s is None:
+                self._blind_since_s = now_s
+            if now_s - self._blind_since_s > BLIND_GIVE_UP_S:
+                self._set(NavState.BLOCKED, f"camera blind for {now_s - self._blind_since_s:.0f} s")
+                return NavStatus(self.state, self.message)
             self._stop(position_ned, "camera blind: holding")
             self._planned_s = -math.inf           # plan afresh once it sees again
             return NavStatus(self.state, self.message)
+        self._blind_since_s = None
         if self.state == NavState.TURNING:
             self._turn(now_s, position_ned, float(telemetry.yaw_rad))
         elif self.state == NavState.FLYING:
@@ -169,10 +196,11 @@ class Navigator:
         """Start a plan on a worker from where the vehicle is (with the map as of now)."""
         ctx = self.ctx
         keep = KeepOut(self.clearance_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M, ctx.mission.safety.geofence,
-                       tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne)
+                       tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne,
+                       hard_clearance_m=self.hard_clearance_m, person_hard_m=ctx.mission.safety.standoff_m)
         self._job = ctx.submit(plan_leg, ctx.obstacle_map.snapshot(), position_ned[:2].copy(), self.leg, keep,
                                compute=True)
-        self._job_leg = self.leg
+        self._job_leg_id = self._leg_id
         self._planned_s = now_s
 
     def _collect(self, now_s: float, position_ned: np.ndarray, yaw_rad: float) -> None:
@@ -181,7 +209,7 @@ class Navigator:
         if job is None or not job.done():
             return
         self._job = None
-        if self._job_leg is not self.leg:
+        if self._job_leg_id != self._leg_id:
             return                              # planned for a leg since replaced
         error = job.exception()
         if error is not None:
@@ -195,8 +223,10 @@ class Navigator:
             return
         route_ned = np.column_stack([route.points_ne, np.full(len(route.points_ne), -self.altitude_m)])
         route_ned = continue_from(position_ned, route_ned)
-        self.ctx.record(event="plan", role=self.leg.label, source="route", waypoints=len(route_ned),
-                        duration_s=0.0)
+        self.ctx.record(event="route", leg=self.leg.label, waypoints=len(route_ned),
+                        reached_goal=route.reached_goal)
+        # on the blackboard so that the status log (and ``inspect --plot``) keeps every route flown
+        self._board.set(bb.ROUTE, {"leg": self.leg.label, "time_s": now_s, "waypoints_ned": route_ned})
         heading_rad = _heading_along(route_ned, HEADING_POINT_M)
         end_m = horizontal_distance_m(position_ned, route_ned[-1])
         if end_m < ARRIVE_M:
@@ -218,10 +248,12 @@ class Navigator:
         if self._look >= len(LOOK_HEADINGS_DEG):
             self._stop(position_ned, f"no way to {self.leg.label}: looked all round")
             self._set(NavState.BLOCKED, f"no way to {self.leg.label} (looked all round)")
+            self.ctx.record(event="blocked", leg=self.leg.label, message=self.message)
             return
         bearing_rad = math.atan2(self.leg.goal_ne[1] - position_ned[1], self.leg.goal_ne[0] - position_ned[0])
         heading_rad = bearing_rad + math.radians(LOOK_HEADINGS_DEG[self._look])
         self._look += 1
+        self.ctx.record(event="look", leg=self.leg.label, look=self._look, heading_deg=round(math.degrees(heading_rad)))
         self._begin_turn(now_s, position_ned, heading_rad, f"no way yet: looking ({self._look} of {len(LOOK_HEADINGS_DEG)})")
 
     # --- turning to look ------------------------------------------------------------------------------

@@ -4,7 +4,7 @@ environment: indoor
 arena: {north_min: -2.0, north_max: 14.0, east_min: -6.0, east_max: 6.0, ceiling_m: 4.0}
 home_ned: [0.0, 0.0]
 sites:
-  clinic: [5.0, 0.0]
+  clinic: [6.0, 0.0]
 obstacles:
   - {type: box, centre_ne: [8.0, 0.0], size_m: [0.8, 2.0, 1.0]}
 people:
