@@ -50,7 +50,7 @@ PERCEPTION_WORDS = ("no goal", "unseen", "found", "coast", "lost", "blind")
 
 @dataclass(frozen=True)
 class CampaignConfig:
-    mission_path: Path
+    mission_path: Path | None            # None: generated missions (``worlds``)
     runs: int
     faults: str = "default"
     jobs: int = 1
@@ -61,6 +61,25 @@ class CampaignConfig:
     max_duration_s: float = 1800.0
     max_wall_s: float | None = None      # stop starting runs after this many wall seconds
     detector: str | None = None          # the mission's perception.detector replaced by this one
+    # generated handover missions, (family, count) each (mission.scenarios), instead of one mission
+    worlds: tuple[tuple[str, int], ...] = ()
+
+    def specs(self) -> list[RunSpec]:
+        """Every run: the mission's seeds, or each family's scenarios (seed k of a family is its
+        k-th scenario, flown with fault seed k)."""
+        if not self.worlds:
+            return [RunSpec(seed) for seed in range(self.first_seed, self.first_seed + self.runs)]
+        return [RunSpec(self.first_seed + k, family) for family, count in self.worlds for k in range(count)]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    seed: int
+    family: str | None = None     # a generated scenario of this world family, or the campaign's mission
+
+    @property
+    def name(self) -> str:
+        return f"seed-{self.seed:04d}" if self.family is None else f"{self.family}-{self.seed:04d}"
 
 
 @dataclass
@@ -73,6 +92,9 @@ class RunResult:
     wall_s: float
     violations: list[dict] = field(default_factory=list)
     log_dir: str = ""
+    world: str = ""                        # the generated scenario's family ("" for the campaign's mission)
+    closest_person_m: float | None = None  # the true closest horizontal approach to anyone
+    closest_obstacle_m: float | None = None
 
     @property
     def succeeded(self) -> bool:
@@ -108,19 +130,26 @@ def classify(summary: dict) -> str | None:
     return CONTROLLER_TRACKING
 
 
-def run_one(config: CampaignConfig, seed: int) -> RunResult:
+def run_one(config: CampaignConfig, spec: RunSpec | int) -> RunResult:
     """One seeded dry run with its faults, checked against the invariants (runs in a worker)."""
     from common.errors import InputError
     from mission.dryrun import dry_run
     from mission.invariants import check_flight, violations_to_json
     from mission.loader import load_mission
+    from mission.scenarios import handover_scenario
     from sim.faults_config import load_fault_profile
 
+    spec = RunSpec(spec) if isinstance(spec, int) else spec
+    seed = spec.seed
     logging.getLogger().setLevel(logging.WARNING)
-    log_dir = Path(config.out_dir) / "runs" / f"seed-{seed:04d}"
+    log_dir = Path(config.out_dir) / "runs" / spec.name
     if log_dir.exists():
         shutil.rmtree(log_dir)
-    mission = load_mission(config.mission_path)
+    if spec.family is not None:   # the scenario's files stay beside its logs: the run can be flown again
+        mission_path = handover_scenario(spec.family, seed).write(log_dir / "scenario")
+    else:
+        mission_path = config.mission_path
+    mission = load_mission(mission_path)
     if config.detector is not None:
         mission = dataclasses.replace(mission, perception=dataclasses.replace(mission.perception,
                                                                               detector=config.detector))
@@ -135,10 +164,14 @@ def run_one(config: CampaignConfig, seed: int) -> RunResult:
         log.warning("seed %d: %s: %s", seed, type(error).__name__, error)
         cause = COMMUNICATION_DROPOUT if type(error).__module__ == "flight.errors" else CRASH
         return RunResult(seed, "error", cause, f"{type(error).__name__}: {error}", 0.0,
-                         time.monotonic() - began, [], str(log_dir))
+                         time.monotonic() - began, [], str(log_dir), spec.family or "")
     violations = violations_to_json(check_flight(log_dir, mission))
+    closest_people = summary.get("closest_horizontal_approach_m") or {}
+    closest_obstacle = summary.get("closest_obstacle")
     result = RunResult(seed, summary["outcome"], classify(summary), summary.get("reason"),
-                       float(summary["duration_s"]), time.monotonic() - began, violations, str(log_dir))
+                       float(summary["duration_s"]), time.monotonic() - began, violations, str(log_dir),
+                       spec.family or "", min(closest_people.values()) if closest_people else None,
+                       closest_obstacle["distance_m"] if closest_obstacle else None)
     (log_dir / "invariants.json").write_text(json.dumps(violations, indent=1), encoding="utf-8")
     if config.keep_logs == "none" or (config.keep_logs == "failed" and result.succeeded and not violations):
         for name in BULKY_LOGS:
@@ -150,14 +183,14 @@ def run_campaign(config: CampaignConfig, progress: bool = True) -> list[RunResul
     """All the runs, ``config.jobs`` at a time, with a progress bar; results in seed order."""
     from tqdm import tqdm
 
-    seeds = range(config.first_seed, config.first_seed + config.runs)
+    specs = config.specs()
     results: list[RunResult] = []
     began = time.monotonic()
     # Fresh interpreters: the SITL and the executive run threads, which fork would not carry.
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=config.jobs, mp_context=context) as pool, \
-            tqdm(total=config.runs, desc="campaign", unit="run", disable=not progress) as bar:
-        pending = {pool.submit(run_one, config, seed) for seed in seeds}
+            tqdm(total=len(specs), desc="campaign", unit="run", disable=not progress) as bar:
+        pending = {pool.submit(run_one, config, spec) for spec in specs}
         while pending:
             done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
             for future in done:
@@ -170,7 +203,8 @@ def run_campaign(config: CampaignConfig, progress: bool = True) -> list[RunResul
                 if not_started:
                     log.warning("campaign out of time: %d runs not started", len(not_started))
                 pending -= not_started
-    return sorted(results, key=lambda r: r.seed)
+    order = {(spec.family or "", spec.seed): index for index, spec in enumerate(specs)}
+    return sorted(results, key=lambda r: order[(r.world, r.seed)])
 
 
 # --- the tables and the figure ------------------------------------------------------------------
@@ -192,7 +226,24 @@ def aggregate(results: list[RunResult]) -> dict:
         "mission_time_s": {"median": float(np.median(times)), "p90": float(np.percentile(times, 90)),
                            "min": float(np.min(times)), "max": float(np.max(times))},
         "wall_s_per_run": float(np.mean([r.wall_s for r in results])) if results else float("nan"),
+        "closest_person_m": _spread([r.closest_person_m for r in results]),
+        "closest_obstacle_m": _spread([r.closest_obstacle_m for r in results]),
     }
+
+
+def _spread(values: list[float | None]) -> dict:
+    """min / 10th percentile / median / max of the values known (NaN when none is)."""
+    known = np.array([v for v in values if v is not None], dtype=float)
+    if not len(known):
+        return {"min": float("nan"), "p10": float("nan"), "median": float("nan"), "max": float("nan")}
+    return {"min": float(known.min()), "p10": float(np.percentile(known, 10)),
+            "median": float(np.median(known)), "max": float(known.max())}
+
+
+def by_world(results: list[RunResult]) -> dict[str, dict]:
+    """The aggregate of each generated world family's runs."""
+    families = list(dict.fromkeys(r.world for r in results if r.world))
+    return {family: aggregate([r for r in results if r.world == family]) for family in families}
 
 
 def write_results(config: CampaignConfig, results: list[RunResult], wall_s: float) -> dict:
@@ -201,25 +252,39 @@ def write_results(config: CampaignConfig, results: list[RunResult], wall_s: floa
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "results.csv", "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
-        writer.writerow(["seed", "outcome", "cause", "reason", "mission_time_s", "wall_s", "violations", "log_dir"])
+        writer.writerow(["world", "seed", "outcome", "cause", "reason", "mission_time_s", "wall_s",
+                         "closest_person_m", "closest_obstacle_m", "violations", "log_dir"])
         for r in results:
-            writer.writerow([r.seed, r.outcome, r.cause or "", r.reason or "", f"{r.duration_s:.1f}",
-                             f"{r.wall_s:.1f}", "; ".join(f"{v['invariant']}: {v['detail']}" for v in r.violations),
-                             r.log_dir])
+            writer.writerow([r.world, r.seed, r.outcome, r.cause or "", r.reason or "", f"{r.duration_s:.1f}",
+                             f"{r.wall_s:.1f}", _metres(r.closest_person_m), _metres(r.closest_obstacle_m),
+                             "; ".join(f"{v['invariant']}: {v['detail']}" for v in r.violations), r.log_dir])
     totals = aggregate(results)
+    worlds = by_world(results)
+    if worlds:
+        totals["by_world"] = worlds
     totals["campaign_wall_s"] = wall_s
     (out / "campaign.json").write_text(json.dumps({"config": _jsonable(asdict(config)), "totals": totals,
                                                    "runs": [asdict(r) for r in results]}, indent=1),
                                        encoding="utf-8")
     (out / "campaign.md").write_text(markdown_table(config, totals), encoding="utf-8")
-    plot(results, totals, out / "campaign.png", title=f"{Path(config.mission_path).stem}, faults {config.faults}")
+    plot(results, totals, out / "campaign.png", title=f"{_what(config)}, faults {config.faults}")
     return totals
+
+
+def _what(config: CampaignConfig) -> str:
+    if config.mission_path is not None:
+        return Path(config.mission_path).stem
+    return "generated " + ", ".join(f"{family}:{count}" for family, count in config.worlds)
+
+
+def _metres(value: float | None) -> str:
+    return "" if value is None else f"{value:.2f}"
 
 
 def markdown_table(config: CampaignConfig, totals: dict) -> str:
     times = totals["mission_time_s"]
     rows = [
-        ("mission", f"`{config.mission_path}`"),
+        ("mission", f"`{config.mission_path}`" if config.mission_path is not None else _what(config)),
         ("fault profile", f"`{config.faults}`"),
         ("detector", f"`{config.detector}` (the mission's replaced)" if config.detector else "the mission's"),
         ("runs (seeds)", f"{totals['runs']} of {config.runs} asked ({'..'.join(map(str, totals['seeds']))})"),
@@ -231,13 +296,28 @@ def markdown_table(config: CampaignConfig, totals: dict) -> str:
     rows.append(("runs with safety violations", str(totals["runs_with_violations"])))
     for name, count in sorted(totals["violations_by_invariant"].items()):
         rows.append((f"violations: {name}", str(count)))
+    person, obstacle = totals["closest_person_m"], totals["closest_obstacle_m"]
     rows += [
+        ("closest approach to a person (min / p10 / median)",
+         f"{person['min']:.2f} / {person['p10']:.2f} / {person['median']:.2f} m"),
+        ("closest approach to an obstacle (min / p10 / median)",
+         f"{obstacle['min']:.2f} / {obstacle['p10']:.2f} / {obstacle['median']:.2f} m"),
         ("mission time, successful runs (median / p90 / max)",
          f"{times['median']:.1f} / {times['p90']:.1f} / {times['max']:.1f} s"),
         ("wall time per run (mean), speed-up", f"{totals['wall_s_per_run']:.1f} s, {config.speedup:g}x"),
         ("campaign wall time, jobs", f"{totals['campaign_wall_s']:.0f} s, {config.jobs}"),
     ]
-    return "| | |\n|---|---|\n" + "".join(f"| {k} | {v} |\n" for k, v in rows)
+    table = "| | |\n|---|---|\n" + "".join(f"| {k} | {v} |\n" for k, v in rows)
+    if totals.get("by_world"):
+        table += ("\n| world | runs | success | failures (cause: runs) | runs with violations | "
+                  "closest person min / median | closest obstacle min / median |\n|---|---|---|---|---|---|---|\n")
+        for family, part in totals["by_world"].items():
+            causes = ", ".join(f"{cause}: {n}" for cause, n in part["failures_by_cause"].items()) or "none"
+            person, obstacle = part["closest_person_m"], part["closest_obstacle_m"]
+            table += (f"| {family} | {part['runs']} | {100 * part['success_rate']:.0f}% | {causes} | "
+                      f"{part['runs_with_violations']} | {person['min']:.2f} / {person['median']:.2f} m | "
+                      f"{obstacle['min']:.2f} / {obstacle['median']:.2f} m |\n")
+    return table
 
 
 def plot(results: Iterable[RunResult], totals: dict, path: Path, title: str) -> None:

@@ -72,10 +72,15 @@ class ApproachPlanner:
         grid = planning_grid(snapshot, vehicle_ne, goal_ne, keep)
         if not collides(plan.waypoints_ned[:, :2], grid.grid):
             return plan
-        centres = grid.grid.centres_of(np.argwhere(np.ones(grid.grid.shape, dtype=bool)))
-        distance_m = np.linalg.norm(centres - goal_ne, axis=1).reshape(grid.grid.shape)
-        ring = (distance_m >= standoff_m) & (distance_m <= standoff_m + RING_WIDTH_M)
-        route = plan_route(grid.grid, vehicle_ne, goal_ne, goal_cells=ring, extra_cost=grid.extra_cost)
+        route = None
+        for tight in (False, True):     # the full margins first, then the hard limits alone
+            grid = planning_grid(snapshot, vehicle_ne, goal_ne, keep, tight=tight) if tight else grid
+            centres = grid.grid.centres_of(np.argwhere(np.ones(grid.grid.shape, dtype=bool)))
+            distance_m = np.linalg.norm(centres - goal_ne, axis=1).reshape(grid.grid.shape)
+            ring = (distance_m >= standoff_m) & (distance_m <= standoff_m + RING_WIDTH_M)
+            route = plan_route(grid.grid, vehicle_ne, goal_ne, goal_cells=ring, extra_cost=grid.extra_cost)
+            if route is not None:
+                break
         if route is None:
             return None
         waypoints_ned = np.column_stack([route.points_ne, np.full(len(route.points_ne), -altitude_m)])

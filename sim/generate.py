@@ -137,16 +137,117 @@ def random_world(rng: np.random.Generator | int, family: str, name: str | None =
     return parse_world(data, file=f"<generated {family}>")
 
 
+# --- handover scenes: a doctor near the hospital, a victim near the accident -------------------------
+
+# Where the mission's sites are put: this far from the person they are for (far enough to find
+# them from, near enough for the camera to see them at once or after a short search).
+_SITE_DISTANCE_M = (1.8, 3.5)
+# Home, the sites and the people sought are this far apart at least: legs worth flying.
+_LEG_MIN_M = 4.0
+# Walkers keep this far from where the vehicle hovers (home and the sites), and walk at most
+# this fast: a pedestrian who walks into a hovering vehicle is not a planning problem.
+_HOVER_KEEP_M = 2.5
+_WALK_SPEED_MPS = (0.2, 0.45)
+_BYSTANDERS = 2
+
+
+def handover_world(rng: np.random.Generator | int, family: str, name: str | None = None) -> World:
+    """A random world of ``family`` set up for a handover mission: one ``doctor`` and one
+    ``victim`` (standing, lying, walking or partly hidden, as the family's layout falls), a
+    ``hospital`` site a few metres from the doctor and an ``accident`` site near the victim,
+    and up to two bystanders who stand about or walk. Same seed, same world."""
+    if family not in FAMILIES:
+        raise ValueError(f"unknown world family {family!r}; expected one of {', '.join(FAMILIES)}")
+    rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    builders = {"open_room": _open_room, "cluttered_room": _cluttered_room,
+                "corridor": _corridor, "yard": _yard}
+    layout, environment, floor = builders[family](rng)
+    home = _free_point(layout, 1.0, _SITE_CLEARANCE_M, south_fraction=0.25)
+    doctor = _free_point(layout, 0.8, _PERSON_CLEARANCE_M + 0.3, away_from=(home,), spacing_m=_LEG_MIN_M)
+    victim = _free_point(layout, 0.8, _PERSON_CLEARANCE_M + 0.3, away_from=(home, doctor), spacing_m=_LEG_MIN_M)
+    sites = {"hospital": _site_near(layout, doctor, (home, victim)),
+             "accident": _site_near(layout, victim, (home, doctor))}
+    hover = [home, *sites.values()]
+    people = [_handover_person(layout, "doctor", doctor, hover, lying=False),
+              _handover_person(layout, "victim", victim, hover, lying=rng.random() < _LYING_VICTIM_PROBABILITY)]
+    for index in range(int(rng.integers(0, _BYSTANDERS + 1))):
+        try:
+            spot = _free_point(layout, 0.6, _PERSON_CLEARANCE_M + 0.3,
+                               away_from=(*hover, doctor, victim), spacing_m=_HOVER_KEEP_M)
+        except RuntimeError:
+            break
+        people.append(_handover_person(layout, "bystander", spot, hover, lying=False, name=f"bystander{index}"))
+    data = {
+        "name": name or family,
+        "environment": environment, "floor": floor, "arena": layout.arena,
+        "home_ned": _r(home), "sites": {k: _r(v) for k, v in sites.items()},
+        "obstacles": layout.obstacles, "occluders": layout.occluders, "people": people,
+    }
+    return parse_world(data, file=f"<generated {family} handover>")
+
+
+def _site_near(layout: _Layout, person_ne: np.ndarray, away: tuple) -> np.ndarray:
+    """A free point a few metres from ``person_ne`` (and far from ``away``)."""
+    rng = layout.rng
+    for _ in range(_ATTEMPTS):
+        bearing = rng.uniform(-math.pi, math.pi)
+        point = person_ne + rng.uniform(*_SITE_DISTANCE_M) * np.array([math.cos(bearing), math.sin(bearing)])
+        if (layout.arena_contains(point[None], 1.0)[0]
+                and layout.clearance_m(point[None], include_hills=True) > _SITE_CLEARANCE_M
+                and all(np.linalg.norm(point - other) > _SITE_DISTANCE_M[1] for other in away)):
+            return point
+    raise RuntimeError("no free place near the person for a site")
+
+
+def _handover_person(layout: _Layout, role: str, start: np.ndarray, hover: list, *, lying: bool,
+                     name: str | None = None) -> dict:
+    rng = layout.rng
+    person: dict = {"name": name or role, "role": role, "position_ned": _r(start),
+                    "heading_deg": round(float(rng.uniform(-180, 180)), 1),
+                    "height_m": round(float(rng.uniform(1.55, 1.9)), 3),
+                    "build": round(float(rng.uniform(0.85, 1.2)), 2),
+                    "hair": "long" if rng.random() < 0.35 else "short"}
+    heading = math.radians(person["heading_deg"])
+    half = 0.5 * person["height_m"] * np.array([math.cos(heading), math.sin(heading)])
+    if lying and _segment_clear(layout, start - half, start + half) and np.all(
+            layout.arena_contains(np.stack([start - half, start + half]), 0.3)):
+        person["posture"] = "lying"
+    elif rng.random() < (0.4 if role == "bystander" else 0.2):
+        path, here = [], start
+        for _ in range(int(rng.integers(1, 3))):
+            step = here + rng.uniform(-3.0, 3.0, 2)
+            if (layout.arena_contains(step[None], 0.6)[0] and _segment_clear(layout, here, step)
+                    and _keeps_from(here, step, hover, _HOVER_KEEP_M)):
+                path.append(_r(step))
+                here = step
+        if path:
+            person.update(path_ned=path, speed_mps=round(float(rng.uniform(*_WALK_SPEED_MPS)), 2),
+                          loop=bool(_segment_clear(layout, here, start) and _keeps_from(here, start, hover,
+                                                                                        _HOVER_KEEP_M)),
+                          start_s=round(float(rng.uniform(0.0, 30.0)), 1))
+    for key in ("shirt_rgb", "trousers_rgb"):
+        rgb = layout.colour(0.3)
+        if rgb:
+            person[key] = rgb
+    return person
+
+
+def _keeps_from(a_ne: np.ndarray, b_ne: np.ndarray, points: list, distance_m: float) -> bool:
+    """Whether the segment a→b stays ``distance_m`` from every one of ``points``."""
+    samples = a_ne + np.linspace(0.0, 1.0, 20)[:, None] * (b_ne - a_ne)
+    return all(np.min(np.linalg.norm(samples - p, axis=1)) >= distance_m for p in points)
+
+
 def _free_point(layout: _Layout, margin_m: float, clearance_m: float,
-                south_fraction: float = 1.0, away_from: tuple = ()) -> np.ndarray:
-    """A random point clear of obstacles and hills (and ``_PERSON_SPACING_M`` from the points
+                south_fraction: float = 1.0, away_from: tuple = (), spacing_m: float = _PERSON_SPACING_M) -> np.ndarray:
+    """A random point clear of obstacles and hills (and ``spacing_m`` from the points
     ``away_from``), in the southern ``south_fraction`` of the arena."""
     a = layout.arena
     for _ in range(_ATTEMPTS):
         point = layout.random_point(margin_m)
         point[0] = (a["north_min"] + margin_m
                     + (point[0] - a["north_min"] - margin_m) * south_fraction)
-        spaced = all(np.linalg.norm(point - other) > _PERSON_SPACING_M for other in away_from)
+        spaced = all(np.linalg.norm(point - other) > spacing_m for other in away_from)
         if spaced and layout.clearance_m(point[None, :], include_hills=True) > clearance_m:
             return point
     raise RuntimeError("no free place found: the layout is too crowded")

@@ -20,7 +20,10 @@ MAX_JOBS = 64
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("mission", help="mission YAML file (with a world)")
+    parser.add_argument("mission", nargs="?", help="mission YAML file (with a world); or give --worlds")
+    parser.add_argument("--worlds", metavar="FAMILY:N,...",
+                        help="fly generated handover missions instead: N scenarios of each world family "
+                             "(open_room, cluttered_room, corridor, yard), e.g. open_room:25,yard:25")
     parser.add_argument("--runs", type=int, default=10, help="number of runs (default 10)")
     parser.add_argument("--faults", default="default",
                         help="fault profile: none, default, harsh, mission (the mission's faults: section) "
@@ -60,18 +63,33 @@ def check_arguments(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     from mission.campaign import CampaignConfig, run_campaign, write_results
     from mission.loader import load_mission
+    from mission.scenarios import parse_worlds
     from sim.faults_config import load_fault_profile
 
     check_arguments(args)
-    mission = load_mission(args.mission)
-    if mission.world_path is None:
-        raise InputError("a campaign needs a world: add 'world: worlds/NAME.yaml'", file=mission.path, field="world")
-    load_fault_profile(args.faults, args.first_seed, mission.faults, str(mission.path))  # bad profile: fail now
-    out = args.out or Path("runs") / f"campaign-{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    config = CampaignConfig(mission_path=Path(args.mission), runs=args.runs, faults=args.faults, jobs=args.jobs,
+    if (args.mission is None) == (args.worlds is None):
+        raise InputError("give a mission file or --worlds FAMILY:N,..., not both", field="mission")
+    worlds: tuple[tuple[str, int], ...] = ()
+    if args.worlds is not None:
+        try:
+            worlds = parse_worlds(args.worlds)
+        except ValueError as error:
+            raise InputError(str(error), field="--worlds") from None
+        load_fault_profile(args.faults, args.first_seed)   # a bad profile fails now, not in every run
+        name = "generated"
+    else:
+        mission = load_mission(args.mission)
+        if mission.world_path is None:
+            raise InputError("a campaign needs a world: add 'world: worlds/NAME.yaml'", file=mission.path,
+                             field="world")
+        load_fault_profile(args.faults, args.first_seed, mission.faults, str(mission.path))  # bad profile: fail now
+        name = mission.name
+    out = args.out or Path("runs") / f"campaign-{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    config = CampaignConfig(mission_path=Path(args.mission) if args.mission else None,
+                            runs=sum(count for _, count in worlds) or args.runs, faults=args.faults, jobs=args.jobs,
                             out_dir=out, speedup=args.speedup, first_seed=args.first_seed,
                             keep_logs=args.keep_logs, max_duration_s=args.max_duration, max_wall_s=args.max_wall,
-                            detector=args.detector)
+                            detector=args.detector, worlds=worlds)
     began = time.monotonic()
     results = run_campaign(config, progress=not args.quiet)
     totals = write_results(config, results, time.monotonic() - began)

@@ -22,7 +22,7 @@ leaves it by the shortest way.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import ndimage
@@ -43,6 +43,8 @@ EDGE_COST = 2.0
 EDGE_MARGIN_M = 0.4
 WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round them
 START_FREE_M = 0.3
+TIGHT_PERSON_MARGIN_M = 0.1
+TIGHT_FENCE_MARGIN_M = 0.3
 BODY_RADIUS_M = 0.25        # a person's body round its centre (sim.world_model.PERSON_RADIUS_M)
 ESCAPE_COST = 5.0
 
@@ -70,8 +72,17 @@ class PlanningGrid:
     known: np.ndarray                     # cells the map has evidence for
 
 
-def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarray, keep: KeepOut) -> PlanningGrid:
-    """The grid over start and goal (and a margin) with everything grown as the docstring says."""
+def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarray, keep: KeepOut, *,
+                  tight: bool = False) -> PlanningGrid:
+    """The grid over start and goal (and a margin) with everything grown as the docstring says.
+
+    ``tight``: everything grown by its hard limit only (people by ``person_hard_m`` and
+    ``TIGHT_PERSON_MARGIN_M``, the fence by ``TIGHT_FENCE_MARGIN_M``): the grid to try when the
+    margins close every way, as between two people standing a little more than two stand-offs apart.
+    """
+    if tight:
+        keep = replace(keep, clearance_m=keep.hard_clearance_m or keep.clearance_m,
+                       person_m=(keep.person_hard_m or keep.person_m) + TIGHT_PERSON_MARGIN_M)
     window = _window(snapshot, np.stack([start_ne, goal_ne]))
     resolution_m = snapshot.resolution_m
     occupied = snapshot.occupied[window]
@@ -86,7 +97,9 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
                  if not any(np.hypot(ne[0] - n, ne[1] - e) < r for n, e, r in keep.spare)]
     hard_m = keep.hard_clearance_m or keep.clearance_m
     person_hard_m = keep.person_hard_m or keep.person_m
-    blocked, hard = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m)
+    fence_margin_m = TIGHT_FENCE_MARGIN_M if tight else FENCE_MARGIN_M
+    blocked, hard = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m,
+                            fence_margin_m)
                      for clearance_m, person_m in ((keep.clearance_m, keep.person_m), (hard_m, person_hard_m)))
     blocked &= ~_discs(like, [tuple(start_ne)], START_FREE_M)
     escape = _escape(blocked & ~hard, like.cells_of(start_ne)[0])
@@ -98,7 +111,7 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
 
 
 def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne, discs, fence: Geofence | None,
-           clearance_m: float, person_m: float) -> np.ndarray:
+           clearance_m: float, person_m: float, fence_margin_m: float) -> np.ndarray:
     """Everything blocked with obstacles grown by ``clearance_m`` and people by ``person_m`` (the
     discs keep their radius: they are limits already)."""
     resolution_m = like.resolution_m
@@ -108,7 +121,7 @@ def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne,
     for north, east, radius_m in discs:
         blocked |= _discs(like, [(north, east)], radius_m)
     if fence is not None:
-        blocked |= ~_inside_fence(like, fence)
+        blocked |= ~_inside_fence(like, fence, fence_margin_m)
     return blocked
 
 
@@ -172,10 +185,10 @@ def _discs(grid: FloorGrid, centres_ne, radius_m: float) -> np.ndarray:
     return marked
 
 
-def _inside_fence(grid: FloorGrid, fence: Geofence) -> np.ndarray:
+def _inside_fence(grid: FloorGrid, fence: Geofence, margin_m: float) -> np.ndarray:
     rows, cols = grid.shape
     centres = grid.centres_of(np.stack(np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij"), axis=-1)
                               .reshape(-1, 2)).reshape(rows, cols, 2)
     north, east = centres[..., 0], centres[..., 1]
-    return ((north >= fence.north_min_m + FENCE_MARGIN_M) & (north <= fence.north_max_m - FENCE_MARGIN_M)
-            & (east >= fence.east_min_m + FENCE_MARGIN_M) & (east <= fence.east_max_m - FENCE_MARGIN_M))
+    return ((north >= fence.north_min_m + margin_m) & (north <= fence.north_max_m - margin_m)
+            & (east >= fence.east_min_m + margin_m) & (east <= fence.east_max_m - margin_m))

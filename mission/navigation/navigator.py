@@ -355,10 +355,15 @@ PERSON_MARGIN_M = 0.35        # the detector's estimate of where someone stands 
 
 
 def plan_leg(snapshot, start_ne: np.ndarray, leg: Leg, keep: KeepOut) -> Route | None:
-    """The route for ``leg`` from ``start_ne`` on the map ``snapshot`` (runs on a worker)."""
+    """The route for ``leg`` from ``start_ne`` on the map ``snapshot`` (runs on a worker): with
+    the full margins, or where they close every way, with the hard limits only."""
     goal_ne = np.asarray(leg.goal_ne, dtype=float)
-    grid = planning_grid(snapshot, start_ne, goal_ne, keep)
-    return plan_route(grid.grid, start_ne, goal_ne, goal_tolerance_m=leg.tolerance_m, extra_cost=grid.extra_cost)
+    for tight in (False, True):
+        grid = planning_grid(snapshot, start_ne, goal_ne, keep, tight=tight)
+        route = plan_route(grid.grid, start_ne, goal_ne, goal_tolerance_m=leg.tolerance_m, extra_cost=grid.extra_cost)
+        if route is not None:
+            return route
+    return None
 
 
 def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.ndarray, lookahead_m: float,
