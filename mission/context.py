@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from mission.people import PeopleMemory
 from mission.schema import Mission
 
 
@@ -55,9 +56,7 @@ class MissionClock:
 
 WARNING_SEVERITY = 4    # MAV_SEVERITY_WARNING: warnings, errors and the critical ones
 
-# How long a sighting of someone (anyone, not only the person sought) is kept in mind.
-PEOPLE_MEMORY_S = 3.0
-SAME_PLACE_M = 0.5      # sightings in two frames this close together are the same person
+
 
 
 class SimulatedClock:
@@ -74,6 +73,17 @@ class SimulatedClock:
 
     def now_s(self) -> float:
         return self._time_s()
+
+
+def tracked_goals_ne() -> list[np.ndarray]:
+    """The goal estimate of every person the perception tracks (``/targets/ROLE`` on the blackboard)."""
+    import py_trees
+
+    goals = []
+    for key, target in py_trees.blackboard.Blackboard.storage.items():
+        if key.startswith("/targets/") and isinstance(target, dict) and target.get("goal_ned") is not None:
+            goals.append(np.asarray(target["goal_ned"][:2], dtype=float))
+    return goals
 
 
 @dataclass
@@ -96,8 +106,8 @@ class MissionContext:
     navigator: Any = None          # mission.navigation.navigator.Navigator: flies every leg
     clock: MissionClock | SimulatedClock | None = None
     latest_frame: Frame | None = None
-    # (time, [north, east]) of everyone the camera saw lately, whoever the mission looks for
-    people_seen: list[tuple[float, list[float]]] = field(default_factory=list)
+    # everyone the camera has seen, whoever the mission looks for, where they stand
+    people: PeopleMemory = field(default_factory=PeopleMemory)
     workers: ThreadPoolExecutor = field(default_factory=lambda: ThreadPoolExecutor(
         max_workers=2, thread_name_prefix="mission-work"))
     events: list[dict] = field(default_factory=list)   # step results, safety trips: for summary.json
@@ -115,18 +125,14 @@ class MissionContext:
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0
 
-    def saw_people(self, time_s: float, people_ne: list[list[float]]) -> None:
-        """Remember where the people in a frame stood, for ``PEOPLE_MEMORY_S``."""
-        self.people_seen = [(t, ne) for t, ne in self.people_seen if time_s - t <= PEOPLE_MEMORY_S]
-        self.people_seen += [(time_s, ne) for ne in people_ne]
+    def saw_people(self, frame: Frame, people_ne: list[list[float]], intrinsics: Any) -> None:
+        """Fold one frame's detections into the memory of people (:mod:`mission.people`)."""
+        self.people.update(frame.time_s, people_ne, frame.depth_m, intrinsics, frame.pose)
 
     def people_near_ne(self, now_s: float) -> list[np.ndarray]:
-        """Where people were seen within the last ``PEOPLE_MEMORY_S`` (newest first), each seen
-        in at least two frames there: one stray box is not a person."""
-        recent = [(t, np.asarray(ne, dtype=float)) for t, ne in reversed(self.people_seen)
-                  if now_s - t <= PEOPLE_MEMORY_S]
-        return [ne for t, ne in recent
-                if any(other_t != t and np.linalg.norm(other - ne) < SAME_PLACE_M for other_t, other in recent)]
+        """Where the people seen stand, as far as the camera knows (each seen in two frames), and
+        where the people the mission tracks are estimated to be."""
+        return self.people.people_ne(now_s) + tracked_goals_ne()
 
     def stop_flying(self) -> None:
         """Stop streaming the path and hold (in the air); never raises (it runs while things go wrong)."""

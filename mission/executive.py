@@ -224,7 +224,7 @@ class Executive:
         if result is None:
             return
         self.ctx.latest_frame = result.frame
-        self.ctx.saw_people(result.frame.time_s, result.people_ne)
+        self.ctx.saw_people(result.frame, result.people_ne, self.perception.intrinsics)
         if result.map_update is not None and self.ctx.obstacle_map is not None:
             self.ctx.obstacle_map.apply(result.map_update)
         writer.set(bb.DETECTIONS, result.detections)

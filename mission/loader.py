@@ -17,6 +17,7 @@ from mission.schema import (ApproachStep, FindStep, Geofence, GotoStep, GripStep
                             SafetyConfig, Step, TakeoffStep, VehicleConfig)
 
 PLANNERS = ("diffusion", "astar")
+TRANSITS = ("map", "straight")
 DETECTORS = ("oracle", "yolo")
 FAULT_ACTIONS = ("rtl", "land")
 STEP_KINDS = ("takeoff", "goto", "find", "approach", "grip", "hold", "land", "rtl")
@@ -244,6 +245,7 @@ def _planner(section: _Section) -> PlannerConfig:
         raise section.error("sampling_steps", f"must be a whole number from 1 to 1000, not {_describe(steps_value)}")
     config = PlannerConfig(  # the defaults are PlannerConfig's own
         kind=section.text("kind", PlannerConfig.kind, choices=PLANNERS),
+        transit=section.text("transit", PlannerConfig.transit, choices=TRANSITS),
         replan_period_s=section.number("replan_period_s", PlannerConfig.replan_period_s, positive=True,
                                        maximum=60.0),
         replan_goal_moved_m=section.number("replan_goal_moved_m", PlannerConfig.replan_goal_moved_m,

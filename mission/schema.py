@@ -55,6 +55,10 @@ class SafetyConfig:
 @dataclass(frozen=True)
 class PlannerConfig:
     kind: str = "diffusion"      # "diffusion" | "astar"
+    # "map": every leg planned round what the camera has shown; "straight": legs flown as straight
+    # lines without looking (no obstacle map, no guard): what a mission that draws its own route
+    # gets, and a comparison
+    transit: str = "map"
     replan_period_s: float = 2.0
     replan_goal_moved_m: float = 0.3
     sampling_steps: int | None = None

@@ -24,10 +24,8 @@ steps:
   - find: {role: doctor, near: hospital, timeout_s: 60}
   - approach: {target: doctor}
   - grip: grab
-  # away from the doctor, then around the partition wall and the pillars
-  - goto: {site: accident, via: [[7.0, -3.5], [11.0, -4.5], [15.0, -7.0], [19.0, -3.0]]}
+  - goto: accident      # round the partition wall, the pillars and the crates: planned on what the camera shows
   - find: {role: victim, near: accident, timeout_s: 60}
   - approach: {target: victim}
   - grip: release
-  - goto: {site: home, via: [[19.0, -3.0], [15.0, -7.0], [11.0, -5.0]]}
-  - rtl
+  - rtl                 # home on a planned route, and land there

@@ -18,7 +18,7 @@ perception:
   match_radius_m: 12.0   # the victim may be anywhere in the yard beyond the search area
 steps:
   - takeoff
-  - goto: {site: search_area, via: [[5.0, -0.5]]}
+  - goto: search_area
   - find: {role: victim, near: search_area, timeout_s: 90}
   - approach: {target: victim, timeout_s: 180}
   - hold: 2

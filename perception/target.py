@@ -22,6 +22,11 @@ from perception.camera import CameraIntrinsics, CameraPose, pixel_to_world, ray_
 from perception.detectors.base import Detection
 
 GoalMethod = Literal["depth", "floor"]
+# A lying body: inside its box, nine points in ten of what stands off the floor are lower than this.
+LYING_TOP_M = 0.55
+LYING_FLOOR_M = 0.05        # nearer the floor than this is the floor (and its noise)
+LYING_SAMPLES = 24          # points along the box's shorter side
+LYING_MIN_POINTS = 12
 SelectedBy = Literal["track", "site", "confidence"]
 
 
@@ -98,8 +103,9 @@ def estimate_goal(detection: Detection, depth_m: np.ndarray | None, intrinsics: 
         depth = box_depth_m(detection, depth_m, config)
         if depth is not None:
             surface_ned = pixel_to_world(goal_px[None, :], depth, intrinsics, pose)[0]
-            return GoalEstimate(_behind_surface(surface_ned, pose, config.body_depth_m), goal_px,
-                                detection, depth, "depth")
+            lying_ned = lying_body_centre_ned(detection, depth_m, intrinsics, pose, config)
+            goal_ned = lying_ned if lying_ned is not None else _behind_surface(surface_ned, pose, config.body_depth_m)
+            return GoalEstimate(goal_ned, goal_px, detection, depth, "depth")
     surface_ned = _surface_from_feet(detection, intrinsics, pose, config.floor_down_m)
     if surface_ned is None:
         return None
@@ -140,6 +146,36 @@ def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, i
             return GoalEstimate(best.goal_ned, best.goal_px, best.detection, best.depth_m, best.method,
                                 selected_by)
     return None
+
+
+def lying_body_centre_ned(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+                          pose: CameraPose, config: GoalConfig = GoalConfig()) -> np.ndarray | None:
+    """Where a body lying on the floor is centred, or None for one that is not lying.
+
+    The box centre's depth lands on the part of a lying body nearest the middle of the image,
+    which perspective pulls towards the camera: seen along its length from two metres, a third
+    of a metre short of the hips. So where the depth inside the box shows a body no higher than
+    ``LYING_TOP_M`` over the floor, the goal is the middle of the floor extent those points cover.
+    """
+    x1, y1, x2, y2 = (float(v) for v in detection.box_xyxy_px)
+    height, width = depth_m.shape
+    u0, u1 = int(max(np.floor(x1), 0)), int(min(np.ceil(x2), width))
+    v0, v1 = int(max(np.floor(y1), 0)), int(min(np.ceil(y2), height))
+    step = max(1, int(min(u1 - u0, v1 - v0) // LYING_SAMPLES))
+    vv, uu = np.mgrid[v0:v1:step, u0:u1:step]
+    depth = depth_m[vv, uu].astype(float)
+    lo, hi = config.depth_range_m
+    valid = np.isfinite(depth) & (depth > lo) & (depth < hi)
+    if valid.sum() < LYING_MIN_POINTS:
+        return None
+    points_ned = pixel_to_world(np.column_stack([uu[valid] + 0.5, vv[valid] + 0.5]), depth[valid], intrinsics, pose)
+    height_m = config.floor_down_m - points_ned[:, 2]
+    body = points_ned[height_m > LYING_FLOOR_M]
+    if len(body) < LYING_MIN_POINTS or np.percentile(config.floor_down_m - body[:, 2], 90) > LYING_TOP_M:
+        return None
+    low, high = np.percentile(body[:, :2], 5, axis=0), np.percentile(body[:, :2], 95, axis=0)
+    centre_ne = (low + high) / 2.0
+    return np.array([centre_ne[0], centre_ne[1], config.floor_down_m - float(np.median(config.floor_down_m - body[:, 2]))])
 
 
 def _surface_from_feet(detection: Detection, intrinsics: CameraIntrinsics, pose: CameraPose,

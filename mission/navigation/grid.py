@@ -99,11 +99,12 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
     person_hard_m = keep.person_hard_m or keep.person_m
     fence_margin_m = TIGHT_FENCE_MARGIN_M if tight else FENCE_MARGIN_M
     blocked, hard = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m,
-                            fence_margin_m)
-                     for clearance_m, person_m in ((keep.clearance_m, keep.person_m), (hard_m, person_hard_m)))
-    blocked &= ~_discs(like, [tuple(start_ne)], START_FREE_M)
-    escape = _escape(blocked & ~hard, like.cells_of(start_ne)[0])
-    blocked &= ~escape
+                            fence_margin_m, disc_cap_m)
+                     for clearance_m, person_m, disc_cap_m in ((keep.clearance_m, keep.person_m, np.inf),
+                                                               (hard_m, person_hard_m, person_hard_m)))
+    start_disc = _discs(like, [tuple(start_ne)], START_FREE_M)
+    escape = _escape((blocked & ~hard) | start_disc, like.cells_of(start_ne)[0]) & blocked
+    blocked &= ~(escape | start_disc)
     grid = like.with_occupied(blocked)
     known = snapshot.known[window]
     extra_cost = cost_map(blocked, known, resolution_m) + ESCAPE_COST * escape
@@ -111,15 +112,16 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
 
 
 def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne, discs, fence: Geofence | None,
-           clearance_m: float, person_m: float, fence_margin_m: float) -> np.ndarray:
-    """Everything blocked with obstacles grown by ``clearance_m`` and people by ``person_m`` (the
-    discs keep their radius: they are limits already)."""
+           clearance_m: float, person_m: float, fence_margin_m: float, disc_cap_m: float) -> np.ndarray:
+    """Everything blocked with obstacles grown by ``clearance_m`` and people by ``person_m``; the
+    discs (people too, only predicted) by their radius, at most ``disc_cap_m`` (the hard limit
+    of a person's)."""
     resolution_m = like.resolution_m
     # the depth shows a body's surface, its centre (where the stand-off is measured) is behind it
     blocked = inflate(occupied, clearance_m, resolution_m) | inflate(people, person_m - BODY_RADIUS_M, resolution_m)
     blocked |= _discs(like, people_ne, person_m)
     for north, east, radius_m in discs:
-        blocked |= _discs(like, [(north, east)], radius_m)
+        blocked |= _discs(like, [(north, east)], min(radius_m, disc_cap_m))
     if fence is not None:
         blocked |= ~_inside_fence(like, fence, fence_margin_m)
     return blocked

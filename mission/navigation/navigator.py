@@ -28,6 +28,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -102,6 +103,7 @@ class Navigator:
         self.clearance_m = mission.vehicle.radius_m + CLEARANCE_MARGIN_M
         self.hard_clearance_m = mission.vehicle.radius_m + HARD_MARGIN_M
         self.replan_period_s = mission.planner.replan_period_s
+        self.straight = mission.planner.transit == "straight"   # blind: straight legs, no map, no guard
         self.leg: Leg | None = None
         self.state = NavState.BLOCKED
         self.message = ""
@@ -195,6 +197,12 @@ class Navigator:
     def _request(self, now_s: float, position_ned: np.ndarray) -> None:
         """Start a plan on a worker from where the vehicle is (with the map as of now)."""
         ctx = self.ctx
+        if self.straight:
+            self._job = Future()
+            self._job.set_result(Route(np.array([position_ned[:2], self.leg.goal_ne]), 0.0, True))
+            self._job_leg_id = self._leg_id
+            self._planned_s = math.inf        # never again for this leg
+            return
         keep = KeepOut(self.clearance_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M, ctx.mission.safety.geofence,
                        tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne,
                        hard_clearance_m=self.hard_clearance_m, person_hard_m=ctx.mission.safety.standoff_m)
@@ -233,7 +241,7 @@ class Navigator:
             self._arrive(position_ned, route)
             return
         off_rad = abs(_wrap(heading_rad - yaw_rad)) if heading_rad is not None else 0.0
-        if heading_rad is not None and off_rad > TURN_FIRST_RAD and self._turns < MAX_TURNS:
+        if heading_rad is not None and off_rad > TURN_FIRST_RAD and self._turns < MAX_TURNS and not self.straight:
             self._turns += 1
             self._begin_turn(now_s, position_ned, heading_rad, "turning to look along the route")
             return
@@ -286,7 +294,7 @@ class Navigator:
         if done and end_m < ARRIVE_M:
             self._arrive(position_ned, self._route)
             return
-        blocked = self._guard(now_s, position_ned, velocity_ned, yaw_rad)
+        blocked = None if self.straight else self._guard(now_s, position_ned, velocity_ned, yaw_rad)
         if blocked is not None:
             self.ctx.record(event="guard", leg=self.leg.label, reason=blocked)
             # stopped again and again in one place: the plans do not get past it, look round instead
