@@ -17,6 +17,7 @@ import dataclasses
 import json
 import logging
 import multiprocessing
+import re
 import shutil
 import time
 from collections import Counter
@@ -39,9 +40,10 @@ PREFLIGHT = "preflight refused"
 OUT_OF_TIME = "out of time"
 COLLISION = "collision"
 NO_WAY = "no way through"      # the obstacles the camera showed left no route
+BACKED_OFF = "backed off the stand-off"   # an approach found itself inside it, backed off and failed
 CRASH = "software error"
 CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_REJECTED, LOW_BATTERY,
-          GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, COLLISION, CRASH)
+          GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, BACKED_OFF, COLLISION, CRASH)
 KEEP_LOGS = ("all", "failed", "none")
 # What a run's bulky logs are: kept only where someone will read them.
 BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
@@ -109,7 +111,7 @@ def classify(summary: dict) -> str | None:
     if outcome == "crashed":
         return COLLISION
     reason = (summary.get("reason") or "").lower()
-    if outcome == "link lost" or "link" in reason or "ack" in reason or "timed out waiting" in reason:
+    if outcome == "link lost" or re.search(r"\blink\b|(\b|_)ack\b|timed out waiting", reason):
         return COMMUNICATION_DROPOUT
     if "battery" in reason:
         return LOW_BATTERY
@@ -127,6 +129,8 @@ def classify(summary: dict) -> str | None:
         return PERCEPTION_LOSS
     if "no way" in message:
         return NO_WAY
+    if "backed off" in message:
+        return BACKED_OFF
     return CONTROLLER_TRACKING
 
 

@@ -29,6 +29,7 @@ COMMAND_MODULES = [
     "plan",
     "inspect",
     "campaign",
+    "scenario",
     "train_detector",
     "evaluate_detector",
 ]

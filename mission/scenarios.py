@@ -49,8 +49,10 @@ steps:
   - rtl
 """
 # What the ground-truth check keeps: the vehicle's clearance (its radius and a margin) from
-# obstacles and the stand-off from people; an approach ends on the ring just outside it.
-CHECK_CLEARANCE_M = 0.4
+# obstacles and the stand-off from people; an approach ends on the ring just outside it. The
+# clearance is a little more than the tightest the executive flies (its radius and 0.12 m,
+# and half a map cell): a doorway that passes the check is one it can fly through.
+CHECK_CLEARANCE_M = 0.45
 CHECK_STANDOFF_M = 1.0
 RING_M = (1.15, 1.45)
 CHECK_RESOLUTION_M = 0.1

@@ -170,10 +170,12 @@ def test_the_person_inside_the_standoff_backs_the_vehicle_off_and_fails_the_appr
 def test_a_detection_inside_the_standoff_fails_the_approach_too(board):
     vehicle_ned = np.array([PERSON_NED[0] - 3.0, 0.0, -1.5])
     approach, _, _ = _approach(board, vehicle_ned)
-    # the estimate lags at 3 m, but this frame's detection says 0.8 m
-    board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S, "goal_ned": [4.0, 0.0, 0.0],
-                                        "detected_ne": [vehicle_ned[0] + 0.8, 0.0]})
-    approach.tick_once()
+    # the estimate lags at 3 m, but the detections say 0.8 m: one is jitter, three are a measurement
+    for frame in range(3):
+        assert approach.backing_off_ned is None
+        board.set(bb.target_key("doctor"), {"state": "tracking", "last_seen_s": NOW_S, "goal_ned": [4.0, 0.0, 0.0],
+                                            "detected_ne": [vehicle_ned[0] + 0.8 + 0.01 * frame, 0.0]})
+        approach.tick_once()
     assert approach.backing_off_ned is not None
 
 

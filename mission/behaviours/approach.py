@@ -37,7 +37,7 @@ from mission.context import MissionContext
 from mission.geometry import (continue_from, horizontal_distance_m, path_inside_fence, standoff_point_inside,
                               yaw_towards_rad)
 from mission.navigation.grid import KeepOut
-from mission.navigation.navigator import CLEARANCE_MARGIN_M, HARD_MARGIN_M, PERSON_MARGIN_M
+from mission.navigation.navigator import CLEARANCE_MARGIN_M, HARD_MARGIN_M, PERSON_MARGIN_M, PERSON_TOLERANCE_M
 from mission.perception_loop import frame_blind
 from mission.proximity import BODY_FRONT_M
 from mission.schema import PlannerConfig
@@ -58,6 +58,7 @@ CLOSE_IN_M = 1.0
 FRESH_S = 1.0
 # A detection inside the stand-off by more than this: back off and fail.
 INSIDE_TOLERANCE_M = 0.1
+INSIDE_DETECTIONS = 3
 MAX_GUARD_STOPS = 3
 MAX_NO_WAY = 3              # plans in a row that found no way to the ring
 GOAL_BODY_REACH_M = 0.8     # the person's own body on the map: spared round the goal estimate
@@ -88,6 +89,8 @@ class ApproachTarget(MissionBehaviour):
         self.holding_ned: np.ndarray | None = None   # held for a fresh sighting, a blind camera
         self.backing_off_ned: np.ndarray | None = None
         self.failure: str | None = None
+        self.detected_m: list[float] = []     # the distances the latest detections put the person at
+        self.last_detected_ne: list[float] | None = None
 
     def initialise(self) -> None:
         self.job = None
@@ -103,6 +106,8 @@ class ApproachTarget(MissionBehaviour):
         self.holding_ned = None
         self.backing_off_ned = None
         self.failure = None
+        self.detected_m = []
+        self.last_detected_ne = None
 
     def update(self) -> Status:
         if self.backing_off_ned is not None:
@@ -167,7 +172,8 @@ class ApproachTarget(MissionBehaviour):
                        tuple(tuple(float(v) for v in ne) for ne in self.ctx.people_near_ne(self.now_s())),
                        discs=((*goal, self.standoff_m), *self.avoid_ne), spare=((*goal, GOAL_BODY_REACH_M),),
                        hard_clearance_m=mission.vehicle.radius_m + HARD_MARGIN_M,
-                       person_hard_m=mission.safety.standoff_m)
+                       person_hard_m=mission.safety.standoff_m, never_clearance_m=mission.vehicle.radius_m,
+                       person_never_m=mission.safety.standoff_m - PERSON_TOLERANCE_M)
 
     def _needs_plan(self, goal_ned: np.ndarray) -> bool:
         if self.ctx.latest_frame is None:
@@ -235,12 +241,18 @@ class ApproachTarget(MissionBehaviour):
         self.ctx.link.send_position_target_ned(self.holding_ned, yaw_rad=yaw_towards_rad(self.holding_ned, goal_ned))
 
     def _measured_inside(self, target: dict, position_ned: np.ndarray) -> bool:
-        """A fresh detection puts the person inside the stand-off (by more than the tolerance)."""
+        """Fresh detections put the person inside the stand-off (by more than the tolerance): the
+        median of the last ``INSIDE_DETECTIONS`` (one box's jitter is not a measurement)."""
         detected = target.get("detected_ne")
         if detected is None:
             return False
+        if list(detected) == self.last_detected_ne:
+            return False            # the same frame's detection, seen again on a later tick
+        self.last_detected_ne = list(detected)
         distance_m = horizontal_distance_m(position_ned, np.array([*detected, 0.0]))
-        if distance_m >= self.standoff_m - INSIDE_TOLERANCE_M:
+        self.detected_m = [*self.detected_m, distance_m][-INSIDE_DETECTIONS:]
+        if len(self.detected_m) < INSIDE_DETECTIONS or float(np.median(self.detected_m)) >= \
+                self.standoff_m - INSIDE_TOLERANCE_M:
             return False
         self._back_off_from(np.array([*detected, 0.0]), position_ned,
                             f"{distance_m:.2f} m from {self.role}, inside the {self.standoff_m:g} m stand-off")

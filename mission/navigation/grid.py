@@ -15,10 +15,13 @@ What keeps what away:
   to the middle of a gap.
 
 A vehicle inside a margin (an approach ends inside the margin kept from people in transit; a
-walker or a drifted estimate puts it inside one) must be able to plan its way out, never further
-in: the part of the margins it stands in that lies outside the hard limits (``hard_clearance_m``
-from obstacles, ``person_hard_m`` from people) is free, at ``ESCAPE_COST`` a cell, so the route
-leaves it by the shortest way.
+walker, the wind or a drifted estimate puts it inside one) must be able to plan its way out,
+never further in: the part of the margins it stands in that lies outside what it must never
+enter (``never_clearance_m`` from obstacles: its body's radius; ``person_never_m`` from people)
+is free, at ``ESCAPE_COST`` a cell, so the route leaves it by the shortest way.
+
+Obstacles grow by half a cell more than their clearance: a point the depth saw lies anywhere in
+its cell, and the growth is measured between cell centres.
 """
 from __future__ import annotations
 
@@ -45,6 +48,7 @@ WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round 
 START_FREE_M = 0.3
 TIGHT_PERSON_MARGIN_M = 0.1
 TIGHT_FENCE_MARGIN_M = 0.3
+NEVER_FENCE_MARGIN_M = 0.1
 BODY_RADIUS_M = 0.25        # a person's body round its centre (sim.world_model.PERSON_RADIUS_M)
 ESCAPE_COST = 5.0
 
@@ -61,8 +65,12 @@ class KeepOut:
     # (north, east, radius): what the map and the detector show there is not kept from (the
     # person an approach goes to: their own disc, in ``discs``, says how near)
     spare: tuple[tuple[float, float, float], ...] = field(default=())
-    hard_clearance_m: float = 0.0         # never nearer things than this, even to get out (0: clearance_m)
-    person_hard_m: float = 0.0            # never nearer people (and discs) than this (0: person_m)
+    hard_clearance_m: float = 0.0         # the tight grid's clearance (0: clearance_m)
+    person_hard_m: float = 0.0            # the tight grid's distance from people (0: person_m)
+    # never nearer than these, not even to get out of a margin the vehicle finds itself in
+    # (0: the hard limits): the body's radius from things, the stand-off's tolerance from people
+    never_clearance_m: float = 0.0
+    person_never_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -95,15 +103,16 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
     people = person_sized(occupied, snapshot.top_m[window], resolution_m)
     people_ne = [ne for ne in keep.people_ne
                  if not any(np.hypot(ne[0] - n, ne[1] - e) < r for n, e, r in keep.spare)]
-    hard_m = keep.hard_clearance_m or keep.clearance_m
-    person_hard_m = keep.person_hard_m or keep.person_m
+    never_m = keep.never_clearance_m or keep.hard_clearance_m or keep.clearance_m
+    person_never_m = keep.person_never_m or keep.person_hard_m or keep.person_m
     fence_margin_m = TIGHT_FENCE_MARGIN_M if tight else FENCE_MARGIN_M
-    blocked, hard = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m,
-                            fence_margin_m, disc_cap_m)
-                     for clearance_m, person_m, disc_cap_m in ((keep.clearance_m, keep.person_m, np.inf),
-                                                               (hard_m, person_hard_m, person_hard_m)))
+    blocked, never = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m,
+                             fence_m, disc_cap_m)
+                      for clearance_m, person_m, fence_m, disc_cap_m in (
+                          (keep.clearance_m, keep.person_m, fence_margin_m, np.inf),
+                          (never_m, person_never_m, NEVER_FENCE_MARGIN_M, person_never_m)))
     start_disc = _discs(like, [tuple(start_ne)], START_FREE_M)
-    escape = _escape((blocked & ~hard) | start_disc, like.cells_of(start_ne)[0]) & blocked
+    escape = _escape((blocked & ~never) | start_disc, like.cells_of(start_ne)[0]) & blocked
     blocked &= ~(escape | start_disc)
     grid = like.with_occupied(blocked)
     known = snapshot.known[window]
@@ -118,7 +127,8 @@ def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne,
     of a person's)."""
     resolution_m = like.resolution_m
     # the depth shows a body's surface, its centre (where the stand-off is measured) is behind it
-    blocked = inflate(occupied, clearance_m, resolution_m) | inflate(people, person_m - BODY_RADIUS_M, resolution_m)
+    blocked = (inflate(occupied, clearance_m + 0.5 * resolution_m, resolution_m)
+               | inflate(people, person_m - BODY_RADIUS_M, resolution_m))
     blocked |= _discs(like, people_ne, person_m)
     for north, east, radius_m in discs:
         blocked |= _discs(like, [(north, east)], min(radius_m, disc_cap_m))

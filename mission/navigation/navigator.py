@@ -14,7 +14,7 @@ return home, the safe state's return) hands the :class:`Navigator` a :class:`Leg
 3. **Fly** the route facing along it (:class:`flight.setpoints.PathStreamer` slows at corners until
    the camera looks down the next stretch), and replan every ``replan_period_s`` as the map fills.
 4. **Guard** every tick: when the route within ``LOOKAHEAD_M`` ahead comes inside
-   ``hard_clearance_m`` of something the map holds, or the latest depth frame shows something
+   ``guard_clearance_m`` of something the map holds, or the latest depth frame shows something
    in the band closer ahead than the stopping distance (as ArduCopter's proximity avoidance stops
    at its margin), the vehicle stops where it is and plans again. A camera gone dark, or frames
    that stop coming, stop it too until they return (or ``BLIND_GIVE_UP_S`` passes: the leg is
@@ -102,6 +102,7 @@ class Navigator:
         self.altitude_m = mission.vehicle.altitude_m
         self.clearance_m = mission.vehicle.radius_m + CLEARANCE_MARGIN_M
         self.hard_clearance_m = mission.vehicle.radius_m + HARD_MARGIN_M
+        self.guard_clearance_m = mission.vehicle.radius_m + GUARD_MARGIN_M
         self.replan_period_s = mission.planner.replan_period_s
         self.straight = mission.planner.transit == "straight"   # blind: straight legs, no map, no guard
         self.leg: Leg | None = None
@@ -205,7 +206,9 @@ class Navigator:
             return
         keep = KeepOut(self.clearance_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M, ctx.mission.safety.geofence,
                        tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne,
-                       hard_clearance_m=self.hard_clearance_m, person_hard_m=ctx.mission.safety.standoff_m)
+                       hard_clearance_m=self.hard_clearance_m, person_hard_m=ctx.mission.safety.standoff_m,
+                       never_clearance_m=ctx.mission.vehicle.radius_m,
+                       person_never_m=ctx.mission.safety.standoff_m - PERSON_TOLERANCE_M)
         self._job = ctx.submit(plan_leg, ctx.obstacle_map.snapshot(), position_ned[:2].copy(), self.leg, keep,
                                compute=True)
         self._job_leg_id = self._leg_id
@@ -315,7 +318,7 @@ class Navigator:
         if latest is None:
             return None
         speed_mps = float(np.linalg.norm(velocity_ned[:2]))
-        stopping_m = self.hard_clearance_m + STOP_MARGIN_M + speed_mps ** 2 / (2.0 * BRAKING_MPS2)
+        stopping_m = self.guard_clearance_m + STOP_MARGIN_M + speed_mps ** 2 / (2.0 * BRAKING_MPS2)
         heading_rad = math.atan2(velocity_ned[1], velocity_ned[0]) if speed_mps > 0.05 else yaw_rad
         ahead_m = nearest_ahead_m(latest.band_ne, position_ned, heading_rad)
         if ahead_m < stopping_m:
@@ -323,7 +326,7 @@ class Navigator:
         if latest.time_s > self._guard_frame_s:     # the map changed: check the route ahead on it
             self._guard_frame_s = latest.time_s
             hit_m = _route_clearance_ahead(self.ctx.obstacle_map.snapshot(), self._route_ned, position_ned,
-                                           LOOKAHEAD_M + speed_mps, self.hard_clearance_m)
+                                           LOOKAHEAD_M + speed_mps, self.guard_clearance_m)
             if hit_m is not None:
                 return f"the route {hit_m:.1f} m ahead runs into something"
         return None
@@ -357,9 +360,11 @@ class Navigator:
 # Margins (ours): the planning clearance over the body's radius leaves room for the controller's
 # tracking error in wind; the hard one is the invariants' 0.05 m and a little.
 CLEARANCE_MARGIN_M = 0.15
-HARD_MARGIN_M = 0.08
-STOP_MARGIN_M = 0.05
+HARD_MARGIN_M = 0.12
+GUARD_MARGIN_M = 0.05         # the invariants' margin over the body's radius: the guard stops short of it
+STOP_MARGIN_M = 0.1
 PERSON_MARGIN_M = 0.35        # the detector's estimate of where someone stands is this good
+PERSON_TOLERANCE_M = 0.1      # the stand-off invariant's tolerance
 
 
 def plan_leg(snapshot, start_ne: np.ndarray, leg: Leg, keep: KeepOut) -> Route | None:
