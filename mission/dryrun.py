@@ -41,6 +41,7 @@ MIN_ACK_TIMEOUT_S = 0.25   # wall seconds: a loaded host must still answer withi
 BATTERY_CAPACITY_MAH = 10000
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 AUTOPILOT_SPEED_SHARE = 0.6
+SMART_RTL_ACCURACY_M = 0.5
 
 
 def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
@@ -51,7 +52,10 @@ def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
     gcs_timeout_s = GCS_TIMEOUT_S
-    return {"FS_GCS_ENABLE": 1, "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
+    # the GCS failsafe flies back along the way the vehicle came (SmartRTL, every half metre),
+    # not RTL's straight line at RTL_ALT through whatever stands in it and over people
+    return {"FS_GCS_ENABLE": 3, "SRTL_ACCURACY": SMART_RTL_ACCURACY_M,
+            "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
             "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
             "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission)}
 

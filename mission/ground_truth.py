@@ -36,13 +36,17 @@ class GroundTruth:
     contact: Callable[[], Any] = lambda: None
     source: str = "simulator"        # where the vehicle's position comes from (the SITL's physics)
     closest_m: dict[str, float] = field(default_factory=dict)
+    closest_at: dict[str, dict] = field(default_factory=dict)     # name -> when and where the closest was
     closest_obstacle: dict | None = None
 
     def observe(self, t_s: float) -> None:
         vehicle_ned = np.asarray(self.vehicle_ned(), dtype=float)
         for name, person_ned in self.people_ned(t_s).items():
             distance_m = horizontal_distance_m(vehicle_ned, person_ned)
-            self.closest_m[name] = min(self.closest_m.get(name, math.inf), distance_m)
+            if distance_m < self.closest_m.get(name, math.inf):
+                self.closest_m[name] = distance_m
+                self.closest_at[name] = {"time_s": round(float(t_s), 2),
+                                         "vehicle_ned": [round(float(v), 2) for v in vehicle_ned]}
         if self.obstacle_clearance is None or -vehicle_ned[2] < AIRBORNE_M:
             return
         nearest = self.obstacle_clearance(vehicle_ned)
@@ -56,6 +60,7 @@ class GroundTruth:
         contact = self.contact()
         return {
             "closest_horizontal_approach_m": dict(self.closest_m),
+            "closest_horizontal_approach_at": dict(self.closest_at),
             "closest_obstacle": self.closest_obstacle,
             "contact": None if contact is None else {
                 "time_s": round(float(contact.time_s), 2), "what": contact.what,

@@ -50,7 +50,7 @@ LINK_DETECT_SLACK_S = 0.5        # wall seconds the executive may take to notice
 SAFE_STATE_GRACE_S = 5.0         # vehicle seconds past the hold for RTL/LAND to show
 RETURN_SLACK = 3.0               # a planned return home takes at most this times the straight line
 AUTOPILOT_COMPONENT = 1          # MAV_COMP_ID_AUTOPILOT1
-ENDING_MODES = ("RTL", "LAND")
+ENDING_MODES = ("RTL", "LAND", "SMART_RTL")
 
 
 @dataclass(frozen=True)

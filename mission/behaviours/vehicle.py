@@ -13,6 +13,8 @@ from mission.geometry import clip_to_fence
 from mission.navigation.navigator import Leg, NavState
 
 ALTITUDE_TOLERANCE_M = 0.1
+# Modes in which the autopilot brings the vehicle home or down by itself.
+AUTOPILOT_ENDINGS = ("SMART_RTL", "RTL", "LAND")
 # Temporary refusals and unanswered commands are tried again for this long (vehicle seconds).
 COMMAND_BUDGET_S = 10.0
 # A site the clearance keeps the vehicle from is flown to the nearest point it allows within this.
@@ -221,6 +223,8 @@ class EndFlight(MissionBehaviour):
     On the ground already (a refused preflight, say) there is nothing to do. With the link down
     the command cannot go through: the autopilot's own GCS failsafe (checked before take-off)
     flies the vehicle home; it keeps trying while the link may come back, for ``LINK_WAIT_S``.
+    A vehicle the autopilot already brings home or down on its own (its failsafe's SmartRTL, RTL
+    or LAND) is left to it: switching would only throw away the way back it is flying.
     """
 
     LINK_WAIT_S = 15.0
@@ -244,6 +248,12 @@ class EndFlight(MissionBehaviour):
         if self.on_ground:
             self.feedback_message = "on the ground"
             return Status.SUCCESS
+        if self.job is None and self.read(bb.MODE) in AUTOPILOT_ENDINGS:
+            if not self.read(bb.ARMED, False):
+                self.feedback_message = "landed and disarmed"
+                return Status.SUCCESS
+            self.feedback_message = f"left to the autopilot's {self.read(bb.MODE)}, at {self.altitude_m():.2f} m"
+            return Status.RUNNING
         if self.job is None and self.read(bb.LINK_OK, True):
             self.ctx.expected_modes = (*self.ctx.expected_modes, self.mode)   # both, until it shows
             link = self.ctx.link

@@ -18,7 +18,10 @@ log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--world", metavar="W", help="world YAML; the vehicle boots at its home_ned")
+    parser.add_argument("--world", metavar="W", help="world YAML; the vehicle boots at its home_ned, and touching "
+                                                     "anything in it with its body is a crash")
+    parser.add_argument("--body-radius", type=float, default=0.25, metavar="M",
+                        help="the vehicle's body, a sphere round its centre (default 0.25 m)")
     parser.add_argument("--listen", default="tcpin:127.0.0.1:5760", metavar="URL",
                         help="tcpin:HOST:PORT (default tcpin:127.0.0.1:5760, port 0 = any free port), "
                              "udpin:HOST:PORT or udpout:HOST:PORT")
@@ -40,9 +43,13 @@ def run(args: argparse.Namespace) -> int:
             raise InputError("must be >= 0", field="--ekf-ready")
         config.ekf_ready_s = args.ekf_ready
     home = None
+    if not 0 < args.body_radius <= 5:
+        raise InputError(f"must be from 0 to 5 m, not {args.body_radius:g}", field="--body-radius")
     if args.world:
         from sim.world import load_world
-        home = load_world(args.world).home_ned
+        config.world = load_world(args.world)
+        config.body_radius_m = args.body_radius
+        home = config.world.home_ned
     signing_key = None
     if args.signing_key:
         from common.signing import load_signing_key

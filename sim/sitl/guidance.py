@@ -165,6 +165,72 @@ class RtlMode:
         return self.land.setpoint(ctx)
 
 
+class SmartRtlMode:
+    """ArduCopter SmartRTL: back along the path flown (``SmartRtlPath``), at the height it was
+    flown, then land at home. Entering it with no path recorded fails (the caller falls back
+    to RTL), as ArduCopter's does when the path is empty or was lost."""
+
+    def __init__(self, path: SmartRtlPath) -> None:
+        self.path = path
+        self.points: list[tuple[float, float, float]] = []
+        self.phase = "return"
+        self.land = LandMode()
+
+    def enter(self, ctx: FlightContext) -> None:
+        self.points = self.path.return_points()
+        self.phase = "return" if self.points else "land"
+        if self.phase == "land":
+            self.land.enter(ctx)
+
+    def setpoint(self, ctx: FlightContext) -> Setpoint:
+        n, e, d = ctx.est_position()
+        while self.phase == "return" and self.points:
+            target = self.points[0]
+            if math.dist((n, e, d), target) > ARRIVED_M or len(self.points) == 1:
+                break
+            self.points.pop(0)
+        if self.phase == "return":
+            target = self.points[0]
+            speed = math.hypot(*ctx.velocity()[:2])
+            if len(self.points) == 1 and math.dist((n, e, d), target) < ARRIVED_M and speed < ARRIVED_M:
+                self.phase = "land"
+                self.land.enter(ctx)
+            else:
+                return _nav_setpoint(ctx, north_m=target[0], east_m=target[1], down_m=target[2])
+        return self.land.setpoint(ctx)
+
+
+class SmartRtlPath:
+    """The breadcrumbs SmartRTL flies back along: a point each SRTL_ACCURACY metres of the
+    estimated position while flying, up to SRTL_POINTS; where the path comes back within
+    SRTL_ACCURACY of an earlier point the loop in between is pruned (ArduCopter's loop pruning).
+    A full path is lost (SmartRTL unavailable: RTL instead), as ArduCopter's is."""
+
+    def __init__(self) -> None:
+        self.points: list[tuple[float, float, float]] = []
+        self.lost = False
+
+    def clear(self) -> None:
+        self.points, self.lost = [], False
+
+    def record(self, position: tuple[float, float, float], params: ParamStore) -> None:
+        if self.lost:
+            return
+        accuracy_m = max(0.1, params["SRTL_ACCURACY"])
+        if self.points and math.dist(self.points[-1], position) < accuracy_m:
+            return
+        for index, point in enumerate(self.points[:-2]):
+            if math.dist(point, position) < accuracy_m:
+                del self.points[index + 1:]      # back near an earlier point: the loop goes
+                break
+        self.points.append(position)
+        if len(self.points) > params["SRTL_POINTS"]:
+            self.lost = True
+
+    def return_points(self) -> list[tuple[float, float, float]]:
+        return [] if self.lost or len(self.points) < 2 else list(reversed(self.points))
+
+
 def return_altitude_m(ctx: FlightContext) -> float:
     """RTL's return height above home (ArduCopter ModeRTL::compute_return_target).
 

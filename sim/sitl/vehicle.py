@@ -15,7 +15,7 @@ from sim.sitl.config import SitlConfig
 from sim.sitl.crash import Contact, CrashCheck
 from sim.sitl.dynamics import GRAVITY_MPS2, Gains, PointMass, Setpoint
 from sim.sitl.faults import SitlFaults
-from sim.sitl.guidance import GuidedMode, HoldMode, LandMode, ManualMode, RtlMode
+from sim.sitl.guidance import GuidedMode, HoldMode, LandMode, ManualMode, RtlMode, SmartRtlMode, SmartRtlPath
 from sim.sitl.gripper import Gripper
 from sim.sitl.params import ParamStore
 
@@ -23,9 +23,11 @@ SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
 LAND_DETECT_S = 1.0            # ArduCopter's land detector trigger time
 LAND_DISARM_S = 2.0            # reference: "SIM Hit ground" 102.37 s -> "Disarming motors" 104.47 s
 PREARM_REPORT_S = 30.0         # ArduCopter repeats failing pre-arm checks every 30 s
-# FS_GCS_ENABLE -> mode (SmartRTL is not simulated: its "or" fallback is used).
-_GCS_FS_ACTION = {1: modes.RTL, 2: modes.RTL, 3: modes.RTL, 4: modes.LAND, 5: modes.LAND,
-                  6: modes.RTL, 7: modes.BRAKE}
+# FS_GCS_ENABLE -> (mode, the fallback when it cannot be entered): 3 "SmartRTL or RTL", 4
+# "SmartRTL or Land"; 6 (Auto DO_LAND_START) needs a mission, so its RTL fallback.
+_GCS_FS_ACTION = {1: (modes.RTL, modes.LAND), 2: (modes.RTL, modes.LAND), 3: (modes.SMART_RTL, modes.RTL),
+                  4: (modes.SMART_RTL, modes.LAND), 5: (modes.LAND, modes.LAND), 6: (modes.RTL, modes.LAND),
+                  7: (modes.BRAKE, modes.LAND)}
 _BATT_FS_ACTION = {1: modes.LAND, 2: modes.RTL, 3: modes.RTL, 4: modes.LAND}
 
 
@@ -56,6 +58,8 @@ class Vehicle:
             modes.STABILIZE: ManualMode(alt_hold=False), modes.ALT_HOLD: ManualMode(alt_hold=True),
             modes.AUTO: HoldMode(brake=False),
         }
+        self.smart_rtl_path = SmartRtlPath()
+        self._modes[modes.SMART_RTL] = SmartRtlMode(self.smart_rtl_path)
         self._touchdown_s: float | None = None
         self._landed_since_s = 0.0
         self._gcs_last_seen_s: float | None = None
@@ -114,6 +118,7 @@ class Vehicle:
                 return False
         self.armed = True
         self._landed_since_s = self.now_s
+        self.smart_rtl_path.clear()
         self.notify(SEV_INFO, "Arming motors")
         if self.land_complete:
             # ArduCopter moves home to where it arms (reference: HOME_POSITION re-sent at arming).
@@ -142,6 +147,9 @@ class Vehicle:
             return False
         if self.armed and custom_mode == modes.AUTO:
             self.notify(SEV_WARNING, "Mode change to AUTO failed: init failed")   # no mission held
+            return False
+        if custom_mode == modes.SMART_RTL and not self.smart_rtl_path.return_points():
+            self.notify(SEV_WARNING, "Mode change to SMART_RTL failed: no path")   # never flown, or lost
             return False
         self.mode = custom_mode
         self._modes[custom_mode].enter(self)
@@ -180,6 +188,8 @@ class Vehicle:
         was_on_ground = self.body.on_ground
         self.body.step(sp, self._gains(), dt, tuple(self.est_offset), self.faults.wind_ned_mps)
         self._ground_logic(was_on_ground)
+        if self.flying:
+            self.smart_rtl_path.record(self.est_position(), self.params)
         self._check_contact()
         self.gripper.step(self.now_s)
         thrust_ratio = (GRAVITY_MPS2 - self.body.ad) / GRAVITY_MPS2
@@ -220,8 +230,8 @@ class Vehicle:
         if not self.armed:
             self.land_complete = True
             return
-        landing = self.mode == modes.LAND or (self.mode == modes.RTL
-                                              and self._modes[modes.RTL].phase == "land")
+        landing = self.mode == modes.LAND or (self.mode in (modes.RTL, modes.SMART_RTL)
+                                              and self._modes[self.mode].phase == "land")
         if landing and self._touchdown_s is not None and self.now_s - self._touchdown_s >= LAND_DISARM_S:
             self.disarm(force=True)
         elif (self.land_complete and not self.guided.taking_off
@@ -264,12 +274,16 @@ class Vehicle:
             return
         if self.mode == modes.GUIDED and int(self.params["FS_OPTIONS"]) & 4:
             return   # FS_OPTIONS bit 2: continue in GUIDED
-        self._failsafe_mode(_GCS_FS_ACTION.get(int(self.params["FS_GCS_ENABLE"]), modes.RTL))
+        self._failsafe_mode(*_GCS_FS_ACTION.get(int(self.params["FS_GCS_ENABLE"]), (modes.RTL, modes.LAND)))
 
-    def _failsafe_mode(self, mode: int) -> None:
+    def _failsafe_mode(self, mode: int, fallback: int = modes.LAND) -> None:
         if self.mode in (mode, modes.LAND):
             return
-        if not self.set_mode(mode) and mode != modes.LAND:
+        if self.set_mode(mode):
+            return
+        if fallback != mode and fallback != modes.LAND and self.set_mode(fallback):
+            return
+        if mode != modes.LAND:
             self.set_mode(modes.LAND)   # RTL without a position estimate falls back to LAND
 
     def _check_battery_failsafe(self) -> None:
