@@ -8,9 +8,10 @@ and every cell a ray crossed inside the band before its hit counts against it (t
 through it). Evidence fades with ``half_life_s``: the estimate drifts, people walk, and what
 has not been looked at for a while is not known any more, only suspected.
 
-Two layers more: the highest point seen in each cell (a person-sized thing is told from a
-pillar or a shelf by its top), and what stands on the floor below the band (low boxes the vehicle
-flies over, but must not land on).
+Three layers more: the highest point seen in each cell (a person-sized thing is told from a
+pillar or a shelf by its top), what stands on the floor below the band (low boxes, a mound: the
+vehicle flies over them but must not land on them), and where the floor itself was seen (where it
+may land).
 
 Work is split so that a lockstep dry run stays reproducible and the executive's tick stays
 short: :meth:`ObstacleMap.observe` turns a frame into a :class:`MapUpdate` (the heavy part, on
@@ -64,6 +65,7 @@ class MapUpdate:
     top_cells: np.ndarray          # flat indices of standing points below the ceiling limit ...
     top_m: np.ndarray              # ... and their heights
     low_cells: np.ndarray          # flat indices of standing points under the band
+    floor_cells: np.ndarray        # flat indices of points on the floor
     band_ne: np.ndarray            # M×2: the frame's points in the band (the forward guard reads them)
     camera_ne: np.ndarray          # where the frame was taken from
 
@@ -78,6 +80,7 @@ class MapSnapshot:
     log_odds: np.ndarray
     top_m: np.ndarray
     low: np.ndarray
+    floor: np.ndarray
     occupied_log_odds: float
 
     @property
@@ -92,6 +95,27 @@ class MapSnapshot:
     def known(self) -> np.ndarray:
         """Cells with evidence either way (seen standing, or seen through)."""
         return np.abs(self.log_odds) > 0.2
+
+    def landing_spot(self, position_ne: np.ndarray, radius_m: float, search_m: float = 2.0) -> np.ndarray | None:
+        """The nearest place within ``search_m`` to set down a body of ``radius_m``: floor seen
+        there, nothing standing (low or not) within the radius; None when no such place is known."""
+        reach = int(np.ceil(search_m / self.resolution_m))
+        centre = self.cells_of(position_ne)[0]
+        rows, cols = self.shape
+        r0, r1 = max(centre[0] - reach, 0), min(centre[0] + reach + 1, rows)
+        c0, c1 = max(centre[1] - reach, 0), min(centre[1] + reach + 1, cols)
+        if r0 >= r1 or c0 >= c1:
+            return None
+        standing = (self.low | self.occupied)[r0:r1, c0:c1]
+        from scipy.ndimage import distance_transform_edt
+        clear_m = distance_transform_edt(~standing) * self.resolution_m if standing.any() else \
+            np.full(standing.shape, np.inf)
+        ok = self.floor[r0:r1, c0:c1] & (clear_m > radius_m)
+        if not ok.any():
+            return None
+        cells = np.argwhere(ok) + [r0, c0]
+        places = self.centres_of(cells)
+        return places[int(np.argmin(np.linalg.norm(places - np.asarray(position_ne, dtype=float)[:2], axis=1)))]
 
     def cells_of(self, points_ne: np.ndarray) -> np.ndarray:
         points_ne = np.asarray(points_ne, dtype=float).reshape(-1, 2)
@@ -117,6 +141,7 @@ class ObstacleMap:
         self._log_odds = np.zeros(self.shape, dtype=np.float32)
         self._top_m = np.zeros(self.shape, dtype=np.float32)
         self._low = np.zeros(self.shape, dtype=bool)
+        self._floor = np.zeros(self.shape, dtype=bool)
         self._time_s: float | None = None
         self.latest: MapUpdate | None = None
 
@@ -148,7 +173,8 @@ class ObstacleMap:
         seen_through[hit_cells] = False
         return MapUpdate(time_s=float(time_s), hit_cells=hit_cells, free_cells=np.flatnonzero(seen_through),
                          top_cells=top_cells, top_m=height_m[topped][top_ok].astype(np.float32),
-                         low_cells=self._flat(points_ned[low, :2]), band_ne=points_ned[in_band, :2].copy(),
+                         low_cells=self._flat(points_ned[low, :2]),
+                         floor_cells=self._flat(points_ned[~standing, :2]), band_ne=points_ned[in_band, :2].copy(),
                          camera_ne=camera_ned[:2].copy())
 
     # --- on the tick: fold it in ------------------------------------------------------------------
@@ -168,6 +194,7 @@ class ObstacleMap:
             np.clip(flat, config.min_log_odds, config.max_log_odds, out=flat)
             np.maximum.at(self._top_m.reshape(-1), update.top_cells, update.top_m)
             self._low.reshape(-1)[update.low_cells] = True
+            self._floor.reshape(-1)[update.floor_cells] = True
             self.latest = update
 
     def snapshot(self) -> MapSnapshot:
@@ -175,6 +202,7 @@ class ObstacleMap:
             return MapSnapshot(time_s=self._time_s if self._time_s is not None else 0.0,
                                origin_ne=self.origin_ne.copy(), resolution_m=self.config.resolution_m,
                                log_odds=self._log_odds.copy(), top_m=self._top_m.copy(), low=self._low.copy(),
+                               floor=self._floor.copy(),
                                occupied_log_odds=self.config.occupied)
 
     # --- cells ------------------------------------------------------------------------------------

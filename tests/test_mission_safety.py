@@ -50,14 +50,15 @@ def near_home(state) -> bool:
     return float(np.linalg.norm(np.asarray(state.position_ned)[:2])) < 0.5
 
 
-def test_lost_link_mid_mission_ends_in_rtl_or_land(tmp_path):
+def test_lost_link_mid_mission_ends_in_the_autopilots_smart_rtl(tmp_path):
     def blackout(sitl):  # nothing in or out from 20 s of simulated time on, for long enough
         sitl.faults.blackouts_s = [(20.0, 400.0)]
 
     summary, state = fly(mission_file(tmp_path), tmp_path / "log", blackout)
     assert summary["outcome"] == "link lost" and exit_code(summary) == 3
     assert summary["reason"] == "vehicle link lost"
-    assert state.mode in ("RTL", "LAND"), state.mode
+    # the GCS failsafe flew back along the way the vehicle came, and landed at home
+    assert state.mode == "SMART_RTL" and not state.armed and near_home(state), state.mode
     saved = json.loads((tmp_path / "log" / "summary.json").read_text())
     assert saved["safety_events"][0]["guard"] == "Link alive"
 

@@ -42,9 +42,10 @@ from mission.perception_loop import frame_blind
 from mission.proximity import BODY_FRONT_M
 from mission.schema import PlannerConfig
 
-STANDOFF_TOLERANCE_M = 0.2
-# Aim this far outside the stand-off: tracking noise and overshoot stay on the safe side.
-STANDOFF_MARGIN_M = 0.15
+STANDOFF_TOLERANCE_M = 0.35
+# Aim this far outside the stand-off: the estimate's error (a tenth or two of a metre under a
+# noisy detector), the wind's push on a hovering vehicle and overshoot stay on the safe side.
+STANDOFF_MARGIN_M = 0.25
 # The last stretch is left to the autopilot's position controller (one position target, no
 # velocity feed-forward), which stops on the point instead of coasting past it.
 SETTLE_DISTANCE_M = 0.5
@@ -217,8 +218,14 @@ class ApproachTarget(MissionBehaviour):
         if settled_near or self.blocked_m is not None:  # keep holding: never stream closer
             return
         self.settling = False
-        # facing along the path, so the camera (and the guard) sees where the vehicle goes
-        self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, face_along=True)
+        # facing along the path, so the camera (and the guard) sees where the vehicle goes; a path
+        # that backs away from the person is flown facing them (it is short, and the way the
+        # vehicle came: turning round would lose the person it is about to reach)
+        backing = float((waypoints_ned[-1, :2] - waypoints_ned[0, :2]) @ (goal_ned[:2] - waypoints_ned[0, :2])) < 0
+        if backing:
+            self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, yaw_rad=self.final_yaw_rad)
+        else:
+            self.ctx.streamer.fly_path(waypoints_ned, self.ctx.mission.vehicle.speed_mps, face_along=True)
 
     # --- the rules that hold whatever the estimate does ---------------------------------------------
 

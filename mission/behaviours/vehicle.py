@@ -13,6 +13,11 @@ from mission.geometry import clip_to_fence
 from mission.navigation.navigator import Leg, NavState
 
 ALTITUDE_TOLERANCE_M = 0.1
+# Landing: the ground under the body (its radius and this) must be floor the map saw, found at most
+# LAND_SEARCH_M away; nearer than LAND_MOVE_MIN_M the vehicle lands where it is.
+LAND_MARGIN_M = 0.1
+LAND_SEARCH_M = 2.0
+LAND_MOVE_MIN_M = 0.1
 # Modes in which the autopilot brings the vehicle home or down by itself.
 AUTOPILOT_ENDINGS = ("SMART_RTL", "RTL", "LAND")
 # Temporary refusals and unanswered commands are tried again for this long (vehicle seconds).
@@ -103,6 +108,18 @@ class FlyTo(MissionBehaviour):
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:  # preempted: do not leave a path streaming
             self.ctx.navigator.halt()
+
+
+def _clear_line(snapshot, a_ne: np.ndarray, b_ne: np.ndarray, clearance_m: float) -> bool:
+    """Whether the straight line a→b keeps ``clearance_m`` from everything the map holds standing."""
+    count = max(2, int(np.linalg.norm(b_ne - a_ne) / snapshot.resolution_m) + 1)
+    samples = a_ne + np.linspace(0.0, 1.0, count)[:, None] * (b_ne - a_ne)
+    standing = np.argwhere(snapshot.occupied)
+    if not len(standing):
+        return True
+    centres = snapshot.centres_of(standing)
+    near = centres[np.linalg.norm(centres - a_ne, axis=1) < np.linalg.norm(b_ne - a_ne) + clearance_m + 0.5]
+    return not len(near) or float(np.min(np.linalg.norm(samples[:, None, :] - near[None, :, :], axis=-1))) > clearance_m
 
 
 class ReturnHome(MissionBehaviour):
@@ -225,6 +242,10 @@ class EndFlight(MissionBehaviour):
     flies the vehicle home; it keeps trying while the link may come back, for ``LINK_WAIT_S``.
     A vehicle the autopilot already brings home or down on its own (its failsafe's SmartRTL, RTL
     or LAND) is left to it: switching would only throw away the way back it is flying.
+
+    Before a LAND it makes sure of the ground: where the obstacle map saw something standing
+    under the body (a low crate, a mound), it first moves (at most ``LAND_SEARCH_M``, along a
+    way the map shows clear) over the nearest floor it saw, so it sets down on the floor.
     """
 
     LINK_WAIT_S = 15.0
@@ -241,13 +262,40 @@ class EndFlight(MissionBehaviour):
         self.job = None
         self.start_s = self.now_s()
         self.on_ground = not self.read(bb.ARMED, False)
+        self.spot_ned: np.ndarray | None = None
         if not self.on_ground:
             self.ctx.stop_flying()
+            if self.mode == "LAND":
+                self.spot_ned = self._landing_spot()
+
+    def _landing_spot(self) -> np.ndarray | None:
+        """Where to move before landing, if the ground under the vehicle is not clear floor."""
+        obstacle_map = self.ctx.obstacle_map
+        if obstacle_map is None or self.read(bb.MODE) in AUTOPILOT_ENDINGS:
+            return None
+        snapshot = obstacle_map.snapshot()
+        position_ned = self.position_ned()
+        radius_m = self.ctx.mission.vehicle.radius_m + LAND_MARGIN_M
+        spot_ne = snapshot.landing_spot(position_ned[:2], radius_m, LAND_SEARCH_M)
+        if spot_ne is None or float(np.linalg.norm(spot_ne - position_ned[:2])) < LAND_MOVE_MIN_M:
+            return None
+        if not _clear_line(snapshot, position_ned[:2], spot_ne, radius_m):
+            return None
+        self.ctx.record(event="landing spot", moved_m=round(float(np.linalg.norm(spot_ne - position_ned[:2])), 2))
+        return np.array([spot_ne[0], spot_ne[1], position_ned[2]])
 
     def update(self) -> Status:
         if self.on_ground:
             self.feedback_message = "on the ground"
             return Status.SUCCESS
+        if self.spot_ned is not None and self.read(bb.LINK_OK, True):
+            position_ned = self.position_ned()
+            speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]))[:2]))
+            if float(np.linalg.norm(position_ned[:2] - self.spot_ned[:2])) > LAND_MOVE_MIN_M or speed_mps > 0.1:
+                self.ctx.link.send_position_target_ned(self.spot_ned)
+                self.feedback_message = "moving over clear floor to land"
+                return Status.RUNNING
+            self.spot_ned = None
         if self.job is None and self.read(bb.MODE) in AUTOPILOT_ENDINGS:
             if not self.read(bb.ARMED, False):
                 self.feedback_message = "landed and disarmed"

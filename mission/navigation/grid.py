@@ -16,9 +16,10 @@ What keeps what away:
 
 A vehicle inside a margin (an approach ends inside the margin kept from people in transit; a
 walker, the wind or a drifted estimate puts it inside one) must be able to plan its way out,
-never further in: the part of the margins it stands in that lies outside what it must never
-enter (``never_clearance_m`` from obstacles: its body's radius; ``person_never_m`` from people)
-is free, at ``ESCAPE_COST`` a cell, so the route leaves it by the shortest way.
+never further in: the cells of the margins it stands in that lie no deeper in them than it does
+(and outside what it must never enter: ``never_clearance_m`` from obstacles, its body's radius;
+``person_never_m`` from people) are free, at ``ESCAPE_COST`` a cell, so the route leaves by
+the shortest way and never round the person or the wall it is too near.
 
 Obstacles grow by half a cell more than their clearance: a point the depth saw lies anywhere in
 its cell, and the growth is measured between cell centres.
@@ -112,7 +113,13 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
                           (keep.clearance_m, keep.person_m, fence_margin_m, np.inf),
                           (never_m, person_never_m, NEVER_FENCE_MARGIN_M, person_never_m)))
     start_disc = _discs(like, [tuple(start_ne)], START_FREE_M)
-    escape = _escape((blocked & ~never) | start_disc, like.cells_of(start_ne)[0]) & blocked
+    # how deep each blocked cell lies in the margins: the way out never goes deeper than the start
+    depth_m = ndimage.distance_transform_edt(blocked) * resolution_m
+    start_rc = like.cells_of(start_ne)[0]
+    inside = like.inside(start_rc[None])[0]
+    start_depth_m = float(depth_m[start_rc[0], start_rc[1]]) if inside else 0.0
+    shallower = depth_m <= start_depth_m + resolution_m
+    escape = _escape((blocked & ~never & shallower) | start_disc, start_rc) & blocked
     blocked &= ~(escape | start_disc)
     grid = like.with_occupied(blocked)
     known = snapshot.known[window]

@@ -50,12 +50,16 @@ TURN_FIRST_RAD = math.radians(30.0)
 ALIGNED_RAD = math.radians(8.0)
 LOOK_HEADINGS_DEG = (0.0, 60.0, -60.0, 120.0, -120.0, 180.0)
 LOOKAHEAD_M = 1.2
+REPLAN_AHEAD_M = 4.0          # a route that new sightings bring inside its clearance this far ahead is replanned
 ARRIVE_M = 0.35
 HEADING_POINT_M = 0.6         # the route's heading is measured to its point this far along
 BLIND_AFTER_S = 1.5           # no frame for this long: the camera is as good as dark
 BLIND_GIVE_UP_S = 10.0        # blind this long, the leg is given up (its step fails safe)
 BRAKING_MPS2 = 1.0
 TURN_TIMEOUT_S = 15.0         # a turn that never completes (wind, a stuck yaw) is a failed look
+SETTLE_S = 2.0                # after this long holding a point, what is left of the offset is the wind
+DISTURBANCE_HALF_LIFE_S = 30.0
+MAX_DISTURBANCE_M = 0.3
 MAX_TURNS = 2                 # turns to look in a row before the vehicle flies (and turns as it goes)
 STUCK_STOPS = 3               # guard stops within STUCK_RADIUS_M of one another: the way is shut
 STUCK_RADIUS_M = 0.5
@@ -124,6 +128,11 @@ class Navigator:
         self._stops: list[np.ndarray] = []   # where the guard stopped the vehicle, lately
         self._guard_frame_s = -math.inf
         self._blind_since_s: float | None = None
+        # how far the wind pushes the vehicle off a held point (a decaying maximum): every margin
+        # the legs keep grows by it, so a gusty day keeps the body as far from things as a calm one
+        self.disturbance_m = 0.0
+        self._disturbance_s = 0.0
+        self._held_since_s = 0.0
 
     # --- the behaviours' side ---------------------------------------------------------------------
 
@@ -185,6 +194,8 @@ class Navigator:
             self._planned_s = -math.inf           # plan afresh once it sees again
             return NavStatus(self.state, self.message)
         self._blind_since_s = None
+        if self.state in (NavState.TURNING, NavState.HOLDING, NavState.PLANNING):
+            self._watch_disturbance(now_s, position_ned)
         if self.state == NavState.TURNING:
             self._turn(now_s, position_ned, float(telemetry.yaw_rad))
         elif self.state == NavState.FLYING:
@@ -204,9 +215,12 @@ class Navigator:
             self._job_leg_id = self._leg_id
             self._planned_s = math.inf        # never again for this leg
             return
-        keep = KeepOut(self.clearance_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M, ctx.mission.safety.geofence,
+        push_m = self.disturbance_m
+        keep = KeepOut(self.clearance_m + push_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M + push_m,
+                       ctx.mission.safety.geofence,
                        tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne,
-                       hard_clearance_m=self.hard_clearance_m, person_hard_m=ctx.mission.safety.standoff_m,
+                       hard_clearance_m=self.hard_clearance_m + push_m,
+                       person_hard_m=ctx.mission.safety.standoff_m + push_m,
                        never_clearance_m=ctx.mission.vehicle.radius_m,
                        person_never_m=ctx.mission.safety.standoff_m - PERSON_TOLERANCE_M)
         self._job = ctx.submit(plan_leg, ctx.obstacle_map.snapshot(), position_ned[:2].copy(), self.leg, keep,
@@ -318,17 +332,23 @@ class Navigator:
         if latest is None:
             return None
         speed_mps = float(np.linalg.norm(velocity_ned[:2]))
-        stopping_m = self.guard_clearance_m + STOP_MARGIN_M + speed_mps ** 2 / (2.0 * BRAKING_MPS2)
+        stopping_m = (self.guard_clearance_m + self.disturbance_m + STOP_MARGIN_M
+                      + speed_mps ** 2 / (2.0 * BRAKING_MPS2))
         heading_rad = math.atan2(velocity_ned[1], velocity_ned[0]) if speed_mps > 0.05 else yaw_rad
         ahead_m = nearest_ahead_m(latest.band_ne, position_ned, heading_rad)
         if ahead_m < stopping_m:
             return f"something {ahead_m:.2f} m ahead"
         if latest.time_s > self._guard_frame_s:     # the map changed: check the route ahead on it
             self._guard_frame_s = latest.time_s
-            hit_m = _route_clearance_ahead(self.ctx.obstacle_map.snapshot(), self._route_ned, position_ned,
-                                           LOOKAHEAD_M + speed_mps, self.guard_clearance_m)
+            snapshot = self.ctx.obstacle_map.snapshot()
+            hit_m = _route_clearance_ahead(snapshot, self._route_ned, position_ned, LOOKAHEAD_M + speed_mps,
+                                           self.guard_clearance_m + self.disturbance_m)
             if hit_m is not None:
                 return f"the route {hit_m:.1f} m ahead runs into something"
+            # what the camera just showed closes in on the route further on: plan again now
+            if self._job is None and _route_clearance_ahead(snapshot, self._route_ned, position_ned, REPLAN_AHEAD_M,
+                                                            self.clearance_m) is not None:
+                self._planned_s = -math.inf
         return None
 
     # --- states ---------------------------------------------------------------------------------------
@@ -345,8 +365,18 @@ class Navigator:
 
     def _hold_here(self, position_ned: np.ndarray | None = None) -> None:
         self.ctx.stop_flying()
+        self._held_since_s = self.ctx.now_s()
         self._hold_ned = (np.asarray(position_ned, dtype=float).copy() if position_ned is not None
                           else np.asarray(self.ctx.link.telemetry.position_ned, dtype=float).copy())
+
+    def _watch_disturbance(self, now_s: float, position_ned: np.ndarray) -> None:
+        """Fold in how far the vehicle sits off the point it holds (once it has had time to stop)."""
+        if self._hold_ned is None or now_s - self._held_since_s < SETTLE_S:
+            return
+        fade = 0.5 ** (max(0.0, now_s - self._disturbance_s) / DISTURBANCE_HALF_LIFE_S)
+        off_m = horizontal_distance_m(position_ned, self._hold_ned)
+        self.disturbance_m = min(MAX_DISTURBANCE_M, max(self.disturbance_m * fade, off_m))
+        self._disturbance_s = now_s
 
     def _blind(self, now_s: float) -> bool:
         from mission.perception_loop import frame_blind
