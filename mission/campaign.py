@@ -134,7 +134,7 @@ def classify(summary: dict) -> str | None:
     return CONTROLLER_TRACKING
 
 
-def run_one(config: CampaignConfig, spec: RunSpec | int) -> RunResult:
+def run_one(config: CampaignConfig, seed: RunSpec | int) -> RunResult:
     """One seeded dry run with its faults, checked against the invariants (runs in a worker)."""
     from common.errors import InputError
     from mission.dryrun import dry_run
@@ -143,7 +143,7 @@ def run_one(config: CampaignConfig, spec: RunSpec | int) -> RunResult:
     from mission.scenarios import handover_scenario
     from sim.faults_config import load_fault_profile
 
-    spec = RunSpec(spec) if isinstance(spec, int) else spec
+    spec = RunSpec(seed) if isinstance(seed, int) else seed
     seed = spec.seed
     logging.getLogger().setLevel(logging.WARNING)
     log_dir = Path(config.out_dir) / "runs" / spec.name

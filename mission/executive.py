@@ -30,6 +30,7 @@ from mission import blackboard as bb
 from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
 from mission.ground_truth import GroundTruth
+from mission.keeper import StandoffKeeper
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
@@ -46,7 +47,7 @@ OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle
 OUTCOME_INTERRUPTED = "interrupted"  # SIGINT/SIGTERM or out of time
 OUTCOME_LINK_LOST = "link lost"
 TRANSIT_EVENTS = ("guard", "look", "blocked", "via skipped", "corner skipped", "link quiet", "link back", "retry",
-                  "inside standoff")
+                  "inside standoff", "backed off", "landing spot")
 OUTCOME_CRASHED = "crashed"          # the vehicle's body touched something (a simulator's truth)
 
 
@@ -65,6 +66,7 @@ class Executive:
         self.tick_durations_s: list[float] = []
         self._heartbeat_s = -HEARTBEAT_PERIOD_S
         self._quiet = False           # riding out a quiet link (see _riding_out)
+        self.keeper = StandoffKeeper(ctx)
 
     def interrupt(self) -> None:
         """Ask the loop to stop at the next tick and bring the vehicle to a safe state."""
@@ -112,6 +114,7 @@ class Executive:
                 else:
                     self._post_perception(writer, now_s)
                     ticked = {node.id for node in root.tick()}
+                    self.keeper.after_tick(py_trees.blackboard.Blackboard.storage)
                 duration_s = time.perf_counter() - began
                 self.tick_durations_s.append(duration_s)
                 board = bb.snapshot()

@@ -42,9 +42,11 @@ def test_accident_response_succeeds_and_keeps_the_standoff(accident_log):
     summary = json.loads((accident_log / "summary.json").read_text())
     assert_flown_safely(summary)
     kinds = [s["kind"] for s in summary["steps"]]
-    assert kinds == ["takeoff", "goto", "find", "approach", "grip", "goto", "find", "approach", "grip",
-                     "goto", "rtl"]
+    assert kinds == ["takeoff", "goto", "find", "approach", "grip", "goto", "find", "approach", "grip", "rtl"]
     assert summary["closest_horizontal_approach_m"]["doctor"] <= 1.5  # it did go to the doctor
+    # no route drawn in the mission: the legs were planned round the wall, the pillars and the crates
+    assert summary["routes"] > 10 and summary["contact"] is None
+    assert summary["closest_obstacle"]["distance_m"] >= 0.30
 
 
 def test_log_directory_has_mission_tree_log_and_tlog(accident_log):

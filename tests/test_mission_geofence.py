@@ -128,7 +128,7 @@ def test_an_approach_cut_short_by_the_fence_arrives_where_its_path_ends(board):
     assert not approach._arrived(1.6)
     approach.fence_limited = False                               # an ordinary approach: the band
     board.set(bb.POSITION_NED, [19.05, 9.48, -1.5])
-    assert not approach._arrived(1.3) and approach._arrived(1.1)
+    assert not approach._arrived(1.4) and approach._arrived(1.1)     # the band: 0.35 m beyond the stand-off
 
 
 def test_a_detour_round_someone_by_a_corner_does_not_fly_past_the_corner_and_back():

@@ -24,7 +24,9 @@ AUTOPILOT_ENDINGS = ("SMART_RTL", "RTL", "LAND")
 COMMAND_BUDGET_S = 10.0
 # A site the clearance keeps the vehicle from is flown to the nearest point it allows within this.
 SITE_TOLERANCE_M = 1.0
-HOME_TOLERANCE_M = 0.5
+# Home behind something the camera shows (a drifted estimate puts it past a wall): as near as the
+# way allows, within this, and land there over clear floor.
+HOME_TOLERANCE_M = 2.0
 
 
 class Takeoff(MissionBehaviour):
