@@ -10,6 +10,7 @@ from mission.behaviours.guards import low_battery
 from mission.context import MissionContext
 from mission.schema import Geofence
 from mission.geometry import clip_to_fence
+from mission.navigation.grid import clear_line
 from mission.navigation.navigator import Leg, NavState
 
 ALTITUDE_TOLERANCE_M = 0.1
@@ -110,18 +111,6 @@ class FlyTo(MissionBehaviour):
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:  # preempted: do not leave a path streaming
             self.ctx.navigator.halt()
-
-
-def _clear_line(snapshot, a_ne: np.ndarray, b_ne: np.ndarray, clearance_m: float) -> bool:
-    """Whether the straight line a→b keeps ``clearance_m`` from everything the map holds standing."""
-    count = max(2, int(np.linalg.norm(b_ne - a_ne) / snapshot.resolution_m) + 1)
-    samples = a_ne + np.linspace(0.0, 1.0, count)[:, None] * (b_ne - a_ne)
-    standing = np.argwhere(snapshot.occupied)
-    if not len(standing):
-        return True
-    centres = snapshot.centres_of(standing)
-    near = centres[np.linalg.norm(centres - a_ne, axis=1) < np.linalg.norm(b_ne - a_ne) + clearance_m + 0.5]
-    return not len(near) or float(np.min(np.linalg.norm(samples[:, None, :] - near[None, :, :], axis=-1))) > clearance_m
 
 
 class ReturnHome(MissionBehaviour):
@@ -281,7 +270,7 @@ class EndFlight(MissionBehaviour):
         spot_ne = snapshot.landing_spot(position_ned[:2], radius_m, LAND_SEARCH_M)
         if spot_ne is None or float(np.linalg.norm(spot_ne - position_ned[:2])) < LAND_MOVE_MIN_M:
             return None
-        if not _clear_line(snapshot, position_ned[:2], spot_ne, radius_m):
+        if not clear_line(snapshot, position_ned[:2], spot_ne, radius_m):
             return None
         self.ctx.record(event="landing spot", moved_m=round(float(np.linalg.norm(spot_ne - position_ned[:2])), 2))
         return np.array([spot_ne[0], spot_ne[1], position_ned[2]])

@@ -211,3 +211,15 @@ def _inside_fence(grid: FloorGrid, fence: Geofence, margin_m: float) -> np.ndarr
     north, east = centres[..., 0], centres[..., 1]
     return ((north >= fence.north_min_m + margin_m) & (north <= fence.north_max_m - margin_m)
             & (east >= fence.east_min_m + margin_m) & (east <= fence.east_max_m - margin_m))
+
+
+def clear_line(snapshot, a_ne: np.ndarray, b_ne: np.ndarray, clearance_m: float) -> bool:
+    """Whether the straight line a→b keeps ``clearance_m`` from everything the map holds standing."""
+    count = max(2, int(np.linalg.norm(b_ne - a_ne) / snapshot.resolution_m) + 1)
+    samples = a_ne + np.linspace(0.0, 1.0, count)[:, None] * (b_ne - a_ne)
+    standing = np.argwhere(snapshot.occupied)
+    if not len(standing):
+        return True
+    centres = snapshot.centres_of(standing)
+    near = centres[np.linalg.norm(centres - a_ne, axis=1) < np.linalg.norm(b_ne - a_ne) + clearance_m + 0.5]
+    return not len(near) or float(np.min(np.linalg.norm(samples[:, None, :] - near[None, :, :], axis=-1))) > clearance_m
