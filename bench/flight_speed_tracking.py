@@ -28,7 +28,8 @@ from flight.setpoints import PathStreamer  # noqa: E402
 from sim.sitl import SitlAutopilot, SitlConfig  # noqa: E402
 
 PATH_NED = np.array([[0.0, 0.0, -1.5], [3.0, 0.0, -1.5], [3.0, 2.0, -1.5]])
-REFERENCE_TLOG = Path("/work/shared/reference/ardupilot/guided-session.tlog")
+# the shared reference beside the repository (../shared)
+REFERENCE_TLOG = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ardupilot" / "guided-session.tlog"
 
 
 def fly_leg(speed_mps: float, speedup: float) -> dict[str, float]:

@@ -178,6 +178,8 @@ def _vehicle(section: _Section) -> VehicleConfig:
         altitude_m=section.number("altitude_m", VehicleConfig.altitude_m, positive=True, maximum=100.0),
         speed_mps=section.number("speed_mps", VehicleConfig.speed_mps, positive=True, maximum=20.0),
         radius_m=section.number("radius_m", VehicleConfig.radius_m, positive=True, maximum=5.0),
+        estimate_drift_mps=section.number("estimate_drift_mps", VehicleConfig.estimate_drift_mps, minimum=0.0,
+                                          maximum=1.0),
         signing_key_file=_signing_key_file(section),
     )
     section.finish()

@@ -61,9 +61,10 @@ class PeopleMemory:
                 place.misses += 1
         self.places = [p for p in self.places if p.misses < MISSES and time_s - p.last_s <= MEMORY_S]
 
-    def recent_ne(self, now_s: float, within_s: float) -> list[np.ndarray]:
-        """Where the people detected in the last ``within_s`` stand (their latest detections)."""
-        return [p.ne for p in self.places if p.hits >= 2 and now_s - p.last_s <= within_s]
+    def recent_ne(self, now_s: float, within_s: float, min_hits: int = 2) -> list[np.ndarray]:
+        """Where the people detected in the last ``within_s`` stand (their latest detections), each
+        seen in ``min_hits`` frames at least."""
+        return [p.ne for p in self.places if p.hits >= min_hits and now_s - p.last_s <= within_s]
 
     def people_ne(self, now_s: float) -> list[np.ndarray]:
         """Where the people remembered now stand (each seen in two frames at least)."""

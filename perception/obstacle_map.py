@@ -81,6 +81,7 @@ class MapSnapshot:
     top_m: np.ndarray
     low: np.ndarray
     floor: np.ndarray
+    seen_s: np.ndarray           # when each cell was last seen standing (-inf: never)
     occupied_log_odds: float
 
     @property
@@ -90,6 +91,10 @@ class MapSnapshot:
     @property
     def occupied(self) -> np.ndarray:
         return self.log_odds > self.occupied_log_odds
+
+    def age_s(self) -> np.ndarray:
+        """How long ago each cell was last seen standing (inf where never)."""
+        return self.time_s - self.seen_s
 
     @property
     def known(self) -> np.ndarray:
@@ -142,6 +147,7 @@ class ObstacleMap:
         self._top_m = np.zeros(self.shape, dtype=np.float32)
         self._low = np.zeros(self.shape, dtype=bool)
         self._floor = np.zeros(self.shape, dtype=bool)
+        self._seen_s = np.full(self.shape, -np.inf)
         self._time_s: float | None = None
         self.latest: MapUpdate | None = None
 
@@ -191,6 +197,7 @@ class ObstacleMap:
             hits, counts = np.unique(update.hit_cells, return_counts=True)
             # several points in a cell are one object seen, not several: a cap on the count
             flat[hits] += np.float32(config.hit) * np.minimum(counts, 3).astype(np.float32)
+            self._seen_s.reshape(-1)[hits] = update.time_s
             np.clip(flat, config.min_log_odds, config.max_log_odds, out=flat)
             np.maximum.at(self._top_m.reshape(-1), update.top_cells, update.top_m)
             self._low.reshape(-1)[update.low_cells] = True
@@ -202,7 +209,7 @@ class ObstacleMap:
             return MapSnapshot(time_s=self._time_s if self._time_s is not None else 0.0,
                                origin_ne=self.origin_ne.copy(), resolution_m=self.config.resolution_m,
                                log_odds=self._log_odds.copy(), top_m=self._top_m.copy(), low=self._low.copy(),
-                               floor=self._floor.copy(),
+                               floor=self._floor.copy(), seen_s=self._seen_s.copy(),
                                occupied_log_odds=self.config.occupied)
 
     # --- cells ------------------------------------------------------------------------------------

@@ -8,17 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import shared_reference
 from mavlink_peer import MavlinkPeer, mavlink
 from flight.link import VehicleLink
-
-REFERENCE_TLOG = Path("/work/shared/reference/ardupilot/guided-session.tlog")
-if not REFERENCE_TLOG.exists():
-    REFERENCE_TLOG = Path(__file__).resolve().parents[1] / "shared/reference/ardupilot/guided-session.tlog"
 
 
 def _reference_messages() -> list:
     from pymavlink import mavutil
-    log = mavutil.mavlink_connection(str(REFERENCE_TLOG))
+    log = mavutil.mavlink_connection(str(shared_reference("guided-session.tlog")))
     messages = []
     while (msg := log.recv_match()) is not None:
         messages.append(msg)
@@ -27,8 +24,6 @@ def _reference_messages() -> list:
 
 @pytest.fixture(scope="module")
 def reference():
-    if not REFERENCE_TLOG.exists():
-        pytest.skip("reference ArduPilot session not available")
     return _reference_messages()
 
 

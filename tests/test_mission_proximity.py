@@ -122,6 +122,10 @@ def _context(vehicle_ned: np.ndarray) -> tuple[MissionContext, _Streamer, _Link]
     ctx = MissionContext(mission, link=link, streamer=streamer, planner=_Planner())
     ctx.clock = SimulatedClock(lambda: NOW_S)
     ctx.obstacle_map = ObstacleMap((-5.0, 15.0, -8.0, 8.0), mission.vehicle.altitude_m)
+    # the way it came (behind it) seen on the way in, then the frame ahead
+    behind_pose = camera_pose_from_vehicle(vehicle_ned, 0.0, 0.0, math.pi, CameraMount())
+    behind = Renderer(WORLD, INTRINSICS, seed=0).render(behind_pose, 0.0)
+    ctx.obstacle_map.apply(ctx.obstacle_map.observe(behind.depth_m, INTRINSICS, behind_pose, NOW_S - 1.0))
     frame = _frame(vehicle_ned, NOW_S)
     ctx.latest_frame = frame
     ctx.obstacle_map.apply(ctx.obstacle_map.observe(frame.depth_m, INTRINSICS, frame.pose, NOW_S))

@@ -34,8 +34,8 @@ from py_trees.common import Status
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
-from mission.geometry import (continue_from, horizontal_distance_m, path_inside_fence, standoff_point_inside,
-                              yaw_towards_rad)
+from mission.geometry import continue_from, horizontal_distance_m, path_inside_fence, yaw_towards_rad
+from mission.keeper import way_out
 from mission.navigation.grid import KeepOut
 from mission.navigation.navigator import CLEARANCE_MARGIN_M, HARD_MARGIN_M, PERSON_MARGIN_M, PERSON_TOLERANCE_M
 from mission.perception_loop import frame_blind
@@ -174,7 +174,8 @@ class ApproachTarget(MissionBehaviour):
                        discs=((*goal, self.standoff_m), *self.avoid_ne), spare=((*goal, GOAL_BODY_REACH_M),),
                        hard_clearance_m=mission.vehicle.radius_m + HARD_MARGIN_M,
                        person_hard_m=mission.safety.standoff_m, never_clearance_m=mission.vehicle.radius_m,
-                       person_never_m=mission.safety.standoff_m - PERSON_TOLERANCE_M)
+                       person_never_m=mission.safety.standoff_m - PERSON_TOLERANCE_M,
+                       drift_mps=mission.vehicle.estimate_drift_mps)
 
     def _needs_plan(self, goal_ned: np.ndarray) -> bool:
         if self.ctx.latest_frame is None:
@@ -266,10 +267,13 @@ class ApproachTarget(MissionBehaviour):
         return True
 
     def _back_off_from(self, body_ned: np.ndarray, position_ned: np.ndarray, why: str) -> None:
-        """Start backing off to the stand-off (and its margin) from ``body_ned``; the step then fails."""
+        """Start backing off to the stand-off (and its margin) from ``body_ned``, over floor the
+        camera has seen (or, with no such way, hold where it is); the step then fails."""
         self.ctx.stop_flying()
-        self.backing_off_ned = standoff_point_inside(body_ned, position_ned, self.standoff_m + STANDOFF_MARGIN_M,
-                                                     self.ctx.mission.safety.geofence)
+        out_ne = way_out(self.ctx, position_ned[:2], np.asarray(body_ned, dtype=float)[:2],
+                         self.standoff_m + STANDOFF_MARGIN_M)
+        self.backing_off_ned = (np.array([out_ne[0], out_ne[1], position_ned[2]]) if out_ne is not None
+                                else position_ned.copy())
         self.ctx.record(event="inside standoff", role=self.role, reason=why)
         self.failure = f"{why}: backed off"
 

@@ -22,7 +22,9 @@ never further in: the cells of the margins it stands in that lie no deeper in th
 the shortest way and never round the person or the wall it is too near.
 
 Obstacles grow by half a cell more than their clearance: a point the depth saw lies anywhere in
-its cell, and the growth is measured between cell centres.
+its cell, and the growth is measured between cell centres. And they grow with the age of what
+was seen (``KeepOut.drift_mps`` a second, at most ``MAX_AGE_MARGIN_M``): the position estimate
+drifts, so a wall the camera saw a while ago may stand nearer than the map says.
 """
 from __future__ import annotations
 
@@ -47,6 +49,8 @@ EDGE_COST = 2.0
 EDGE_MARGIN_M = 0.4
 WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round them
 START_FREE_M = 0.3
+MAX_AGE_MARGIN_M = 0.3
+AGE_STEP_M = 0.1
 TIGHT_PERSON_MARGIN_M = 0.1
 TIGHT_FENCE_MARGIN_M = 0.3
 NEVER_FENCE_MARGIN_M = 0.1
@@ -72,6 +76,7 @@ class KeepOut:
     # (0: the hard limits): the body's radius from things, the stand-off's tolerance from people
     never_clearance_m: float = 0.0
     person_never_m: float = 0.0
+    drift_mps: float = 0.0                # how fast the position estimate may drift from the truth
 
 
 @dataclass(frozen=True)
@@ -107,8 +112,10 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
     never_m = keep.never_clearance_m or keep.hard_clearance_m or keep.clearance_m
     person_never_m = keep.person_never_m or keep.person_hard_m or keep.person_m
     fence_margin_m = TIGHT_FENCE_MARGIN_M if tight else FENCE_MARGIN_M
+    age_s = snapshot.age_s()[window]
+    age_margin_m = np.clip(keep.drift_mps * np.where(np.isfinite(age_s), age_s, 0.0), 0.0, MAX_AGE_MARGIN_M)
     blocked, never = (_grown(like, occupied, people, people_ne, keep.discs, keep.fence, clearance_m, person_m,
-                             fence_m, disc_cap_m)
+                             fence_m, disc_cap_m, age_margin_m)
                       for clearance_m, person_m, fence_m, disc_cap_m in (
                           (keep.clearance_m, keep.person_m, fence_margin_m, np.inf),
                           (never_m, person_never_m, NEVER_FENCE_MARGIN_M, person_never_m)))
@@ -128,14 +135,22 @@ def planning_grid(snapshot: MapSnapshot, start_ne: np.ndarray, goal_ne: np.ndarr
 
 
 def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne, discs, fence: Geofence | None,
-           clearance_m: float, person_m: float, fence_margin_m: float, disc_cap_m: float) -> np.ndarray:
+           clearance_m: float, person_m: float, fence_margin_m: float, disc_cap_m: float,
+           age_margin_m: np.ndarray) -> np.ndarray:
     """Everything blocked with obstacles grown by ``clearance_m`` and people by ``person_m``; the
     discs (people too, only predicted) by their radius, at most ``disc_cap_m`` (the hard limit
     of a person's)."""
     resolution_m = like.resolution_m
+    # what was seen long ago grows more: in AGE_STEPS bands of its age's margin
+    blocked = np.zeros(occupied.shape, dtype=bool)
+    for low_m in np.arange(0.0, MAX_AGE_MARGIN_M + 1e-9, AGE_STEP_M):
+        band = occupied & (age_margin_m >= low_m - 1e-9) & (age_margin_m < low_m + AGE_STEP_M - 1e-9)
+        if low_m >= MAX_AGE_MARGIN_M - 1e-9:
+            band = occupied & (age_margin_m >= low_m - 1e-9)
+        if band.any():
+            blocked |= inflate(band, clearance_m + 0.5 * resolution_m + low_m, resolution_m)
     # the depth shows a body's surface, its centre (where the stand-off is measured) is behind it
-    blocked = (inflate(occupied, clearance_m + 0.5 * resolution_m, resolution_m)
-               | inflate(people, person_m - BODY_RADIUS_M, resolution_m))
+    blocked |= inflate(people, person_m - BODY_RADIUS_M, resolution_m)
     blocked |= _discs(like, people_ne, person_m)
     for north, east, radius_m in discs:
         blocked |= _discs(like, [(north, east)], min(radius_m, disc_cap_m))
@@ -213,13 +228,28 @@ def _inside_fence(grid: FloorGrid, fence: Geofence, margin_m: float) -> np.ndarr
             & (east >= fence.east_min_m + margin_m) & (east <= fence.east_max_m - margin_m))
 
 
-def clear_line(snapshot, a_ne: np.ndarray, b_ne: np.ndarray, clearance_m: float) -> bool:
-    """Whether the straight line a→b keeps ``clearance_m`` from everything the map holds standing."""
+def clear_line(snapshot, a_ne: np.ndarray, b_ne: np.ndarray, clearance_m: float, *, seen: bool = False,
+               start_clear_m: float | None = None) -> bool:
+    """Whether the straight line a→b keeps ``clearance_m`` from everything the map holds standing
+    (and, ``seen``, runs over cells the camera has seen through: no move into what nobody looked at).
+
+    ``start_clear_m``: the line starts that near something already (backing off from it): it
+    must only draw away, never come nearer than it is."""
     count = max(2, int(np.linalg.norm(b_ne - a_ne) / snapshot.resolution_m) + 1)
     samples = a_ne + np.linspace(0.0, 1.0, count)[:, None] * (b_ne - a_ne)
+    if seen:
+        cells = snapshot.cells_of(samples[2:]) if len(samples) > 2 else snapshot.cells_of(samples[1:])
+        inside = ((cells >= 0) & (cells < np.array(snapshot.shape))).all(axis=1)
+        if not inside.all() or (snapshot.log_odds[cells[:, 0], cells[:, 1]] >= 0).any():
+            return False
     standing = np.argwhere(snapshot.occupied)
     if not len(standing):
         return True
     centres = snapshot.centres_of(standing)
     near = centres[np.linalg.norm(centres - a_ne, axis=1) < np.linalg.norm(b_ne - a_ne) + clearance_m + 0.5]
-    return not len(near) or float(np.min(np.linalg.norm(samples[:, None, :] - near[None, :, :], axis=-1))) > clearance_m
+    if not len(near):
+        return True
+    gap_m = np.min(np.linalg.norm(samples[:, None, :] - near[None, :, :], axis=-1), axis=1)
+    if start_clear_m is not None:   # backing off: never nearer than the start, and clear at the end
+        return bool(np.all(gap_m[1:] >= min(gap_m[0], start_clear_m) - 1e-6) and gap_m[-1] > min(clearance_m, gap_m[0]))
+    return float(gap_m.min()) > clearance_m

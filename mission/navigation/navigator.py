@@ -60,6 +60,7 @@ TURN_TIMEOUT_S = 15.0         # a turn that never completes (wind, a stuck yaw) 
 SETTLE_S = 2.0                # after this long holding a point, what is left of the offset is the wind
 DISTURBANCE_HALF_LIFE_S = 30.0
 MAX_DISTURBANCE_M = 0.3
+REANCHOR_M = 1.0              # a held point this far from the vehicle is not where it holds any more
 MAX_TURNS = 2                 # turns to look in a row before the vehicle flies (and turns as it goes)
 STUCK_STOPS = 3               # guard stops within STUCK_RADIUS_M of one another: the way is shut
 STUCK_RADIUS_M = 0.5
@@ -109,6 +110,7 @@ class Navigator:
         self.guard_clearance_m = mission.vehicle.radius_m + GUARD_MARGIN_M
         self.replan_period_s = mission.planner.replan_period_s
         self.straight = mission.planner.transit == "straight"   # blind: straight legs, no map, no guard
+        self.drift_mps = mission.vehicle.estimate_drift_mps
         self.leg: Leg | None = None
         self.state = NavState.BLOCKED
         self.message = ""
@@ -222,7 +224,8 @@ class Navigator:
                        hard_clearance_m=self.hard_clearance_m + push_m,
                        person_hard_m=ctx.mission.safety.standoff_m + push_m,
                        never_clearance_m=ctx.mission.vehicle.radius_m,
-                       person_never_m=ctx.mission.safety.standoff_m - PERSON_TOLERANCE_M)
+                       person_never_m=ctx.mission.safety.standoff_m - PERSON_TOLERANCE_M,
+                       drift_mps=ctx.mission.vehicle.estimate_drift_mps)
         self._job = ctx.submit(plan_leg, ctx.obstacle_map.snapshot(), position_ned[:2].copy(), self.leg, keep,
                                compute=True)
         self._job_leg_id = self._leg_id
@@ -342,12 +345,12 @@ class Navigator:
             self._guard_frame_s = latest.time_s
             snapshot = self.ctx.obstacle_map.snapshot()
             hit_m = _route_clearance_ahead(snapshot, self._route_ned, position_ned, LOOKAHEAD_M + speed_mps,
-                                           self.guard_clearance_m + self.disturbance_m)
+                                           self.guard_clearance_m + self.disturbance_m, self.drift_mps)
             if hit_m is not None:
                 return f"the route {hit_m:.1f} m ahead runs into something"
             # what the camera just showed closes in on the route further on: plan again now
             if self._job is None and _route_clearance_ahead(snapshot, self._route_ned, position_ned, REPLAN_AHEAD_M,
-                                                            self.clearance_m) is not None:
+                                                            self.clearance_m, self.drift_mps) is not None:
                 self._planned_s = -math.inf
         return None
 
@@ -364,10 +367,19 @@ class Navigator:
         self._set(NavState.HOLDING, why)
 
     def _hold_here(self, position_ned: np.ndarray | None = None) -> None:
+        """Stop and hold. A vehicle already holding keeps its point: the wind holds it a little
+        off it, and taking where it sits as the new point at every turn or look would walk it
+        downwind, step by step, towards whatever stands behind it."""
+        here_ned = (np.asarray(position_ned, dtype=float).copy() if position_ned is not None
+                    else np.asarray(self.ctx.link.telemetry.position_ned, dtype=float).copy())
+        held = (self.state in (NavState.PLANNING, NavState.TURNING, NavState.HOLDING) and self._hold_ned is not None
+                and horizontal_distance_m(here_ned, self._hold_ned) < REANCHOR_M)
         self.ctx.stop_flying()
+        if held:
+            self.ctx.link.send_position_target_ned(self._hold_ned)
+            return
         self._held_since_s = self.ctx.now_s()
-        self._hold_ned = (np.asarray(position_ned, dtype=float).copy() if position_ned is not None
-                          else np.asarray(self.ctx.link.telemetry.position_ned, dtype=float).copy())
+        self._hold_ned = here_ned
 
     def _watch_disturbance(self, now_s: float, position_ned: np.ndarray) -> None:
         """Fold in how far the vehicle sits off the point it holds (once it has had time to stop)."""
@@ -410,24 +422,31 @@ def plan_leg(snapshot, start_ne: np.ndarray, leg: Leg, keep: KeepOut) -> Route |
 
 
 def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.ndarray, lookahead_m: float,
-                           clearance_m: float) -> float | None:
+                           clearance_m: float, drift_mps: float = 0.0) -> float | None:
     """How far along the route ahead of the vehicle it first passes within ``clearance_m`` of an
-    occupied cell of ``snapshot`` (None: it keeps clear for ``lookahead_m``)."""
+    occupied cell of ``snapshot`` (and the margin its age calls for at ``drift_mps``, as the
+    planning grid has it); None: it keeps clear for ``lookahead_m``."""
+    from mission.navigation.grid import MAX_AGE_MARGIN_M
     from planner.project import densify
     ahead_ned = continue_from(position_ned, route_ned)
     samples = densify(ahead_ned[:, :2], snapshot.resolution_m / 2)
     along_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(samples, axis=0), axis=1))])
     samples, along_m = samples[along_m <= lookahead_m], along_m[along_m <= lookahead_m]
     occupied = snapshot.occupied
-    reach = int(math.ceil(clearance_m / snapshot.resolution_m))
+    age_s = snapshot.age_s()
+    reach = int(math.ceil((clearance_m + MAX_AGE_MARGIN_M) / snapshot.resolution_m))
     cells = snapshot.cells_of(samples)
     rows, cols = occupied.shape
     for (r, c), s_m, point_ne in zip(cells, along_m, samples):
         r0, r1, c0, c1 = max(r - reach, 0), min(r + reach + 1, rows), max(c - reach, 0), min(c + reach + 1, cols)
         if r0 >= r1 or c0 >= c1:
             continue
-        near = np.argwhere(occupied[r0:r1, c0:c1])
-        if len(near) and np.min(np.linalg.norm(snapshot.centres_of(near + [r0, c0]) - point_ne, axis=1)) < clearance_m:
+        near = np.argwhere(occupied[r0:r1, c0:c1]) + [r0, c0]
+        if not len(near):
+            continue
+        distance_m = np.linalg.norm(snapshot.centres_of(near) - point_ne, axis=1)
+        margin_m = np.clip(drift_mps * age_s[near[:, 0], near[:, 1]], 0.0, MAX_AGE_MARGIN_M)
+        if np.any(distance_m < clearance_m + margin_m):
             return float(s_m)
     return None
 
