@@ -121,6 +121,10 @@ class MissionContext:
     # the autopilot's FS_GCS_TIMEOUT. Until then: not at all.
     link_ride_out_s: float = 0.0
     link_resumed_s: float = -1.0   # when the link last came back from a quiet spell
+    # where a reflex (mission.keeper) last sent the vehicle, and when: what holds a point moves its
+    # point there rather than pull the vehicle back into what it was kept from
+    reflex_ned: np.ndarray | None = None
+    reflex_s: float = -1.0
 
     def now_s(self) -> float:
         return self.clock.now_s() if self.clock is not None else 0.0

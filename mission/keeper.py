@@ -68,9 +68,11 @@ class StandoffKeeper:
         ctx = self.ctx
         ctx.stop_flying()
         yaw_rad = None if face_ne is None else yaw_towards_rad(position_ned, np.array([*face_ne, 0.0]))
-        ctx.link.send_position_target_ned(np.array([target_ne[0], target_ne[1], position_ned[2]]), yaw_rad=yaw_rad)
+        target_ned = np.array([target_ne[0], target_ne[1], position_ned[2]])
+        ctx.link.send_position_target_ned(target_ned, yaw_rad=yaw_rad)
+        ctx.reflex_ned, ctx.reflex_s = target_ned, ctx.now_s()
         if ctx.navigator is not None:
-            ctx.navigator.resume()
+            ctx.navigator.displaced(target_ned)
 
     def _keep_from_people(self, position_ned: np.ndarray) -> bool:
         ctx = self.ctx

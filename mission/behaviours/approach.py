@@ -88,6 +88,7 @@ class ApproachTarget(MissionBehaviour):
         self.guard_stops = 0
         self.no_way = 0
         self.holding_ned: np.ndarray | None = None   # held for a fresh sighting, a blind camera
+        self.anchored_s = -np.inf                     # when the point held was last set
         self.backing_off_ned: np.ndarray | None = None
         self.failure: str | None = None
         self.detected_m: list[float] = []     # the distances the latest detections put the person at
@@ -245,7 +246,8 @@ class ApproachTarget(MissionBehaviour):
         if self.holding_ned is None:
             self.ctx.stop_flying()
             self.settling = False
-            self.holding_ned = position_ned.copy()
+            self.holding_ned, self.anchored_s = position_ned.copy(), self.now_s()
+        self.holding_ned, self.anchored_s = self.held_point(self.holding_ned, self.anchored_s)
         self.ctx.link.send_position_target_ned(self.holding_ned, yaw_rad=yaw_towards_rad(self.holding_ned, goal_ned))
 
     def _measured_inside(self, target: dict, position_ned: np.ndarray) -> bool:
@@ -330,7 +332,9 @@ class ApproachTarget(MissionBehaviour):
         if not self.settling and horizontal_distance_m(position_ned, self.final_ned) < SETTLE_DISTANCE_M:
             self.ctx.stop_flying()
             self.settling = True
+            self.anchored_s = self.now_s()
         if self.settling:
+            self.final_ned, self.anchored_s = self.held_point(self.final_ned, self.anchored_s)
             self.ctx.link.send_position_target_ned(self.final_ned, yaw_rad=self.final_yaw_rad)
 
     def _settled(self) -> bool:

@@ -43,6 +43,13 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
     def altitude_m(self) -> float:
         return -float(self.position_ned()[2])
 
+    def held_point(self, point_ned: np.ndarray, anchored_s: float) -> tuple[np.ndarray, float]:
+        """The point a behaviour holds, anchored at ``anchored_s``: where a reflex has sent the
+        vehicle since (mission.keeper), if it has; the point and its anchoring time."""
+        if self.ctx.reflex_ned is not None and self.ctx.reflex_s > anchored_s:
+            return self.ctx.reflex_ned.copy(), self.ctx.reflex_s
+        return point_ned, anchored_s
+
     def travel_heading_rad(self) -> float:
         """Where the vehicle is going: its velocity's heading, or the camera's while it hovers."""
         return travel_heading_rad(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]), self.read(bb.YAW_RAD, 0.0))

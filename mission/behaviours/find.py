@@ -130,12 +130,14 @@ class YawScan(MissionBehaviour):
         self.last_s = 0.0
         self.looked_s = 0.0          # time spent looking, not counting pauses on a sighting
         self.hold_ned = np.zeros(3)
+        self.anchored_s = 0.0
         self.first_yaw_rad = 0.0
 
     def initialise(self) -> None:
         self.last_s = self.now_s()
         self.looked_s = 0.0
         self.hold_ned = self.position_ned()
+        self.anchored_s = self.now_s()
         self.first_yaw_rad = float(self.read(bb.YAW_RAD, 0.0))
         self.ctx.stop_flying()
 
@@ -150,6 +152,7 @@ class YawScan(MissionBehaviour):
             self.feedback_message = "scanned all round"
             return Status.SUCCESS
         yaw_rad = self.first_yaw_rad + heading * 2.0 * math.pi / self.headings
+        self.hold_ned, self.anchored_s = self.held_point(self.hold_ned, self.anchored_s)
         self.ctx.link.send_position_target_ned(self.hold_ned, yaw_rad=yaw_rad)
         self.feedback_message = f"heading {heading + 1} of {self.headings}"
         return Status.RUNNING

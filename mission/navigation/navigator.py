@@ -169,6 +169,15 @@ class Navigator:
             self._hold_here()
             self._set(NavState.PLANNING, f"link back: planning to {self.leg.label}")
 
+    def displaced(self, target_ned: np.ndarray) -> None:
+        """A reflex (mission.keeper) has sent the vehicle to ``target_ned``: hold there, not at the
+        old point, and plan the leg again from there (a plan under way is kept: it is continued
+        from wherever the vehicle is when it comes)."""
+        self._hold_ned = np.asarray(target_ned, dtype=float).copy()
+        self._held_since_s = self.ctx.now_s()
+        if self.leg is not None and self.state not in (NavState.ARRIVED, NavState.BLOCKED, NavState.PLANNING):
+            self._set(NavState.PLANNING, f"kept clear: planning to {self.leg.label}")
+
     def halt(self) -> None:
         """Stop the leg and hold where the vehicle is."""
         self.leg = None
