@@ -43,7 +43,7 @@ def main() -> int:
         runtime = planner.plan(samples["rgb"][i], samples["start_px"][i], samples["goal_px"][i],
                                samples["depth_m"][i], CameraView(intrinsics, pose))
 
-        def free(path_px: np.ndarray) -> str:
+        def free(path_px: np.ndarray, pose=pose, i=i) -> str:
             floor_ne = pixels_to_floor_ned(path_px, intrinsics, pose)[:, :2]
             return "free" if not collides(floor_ne, occupancy_grid_of(samples, i)) else "collides"
 

@@ -16,7 +16,6 @@ import time
 os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402  (must follow MAVLINK20)
-from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from common.errors import InputError  # noqa: E402
 from flight.errors import LinkError  # noqa: E402

@@ -37,6 +37,7 @@ CONFIRM_FRAMES = 3
 # While the person is hidden the filter's uncertainty grows; allow it to grow this far before
 # the track counts as lost, so the coast time (not the covariance) bounds the coast.
 COAST_MAX_STD_M = 5.0
+DEFAULT_MOUNT = CameraMount()   # forward, pitched 30° down (perception.camera)
 # Ticks come at 0.1 s steps of a float clock: a frame due "now" is taken a hair early.
 FRAME_TIME_SLACK_S = 1e-6
 
@@ -74,7 +75,7 @@ class PerceptionResult:
 
 class PerceptionLoop:
     def __init__(self, capture: CaptureFn, detector: Any, intrinsics: CameraIntrinsics, *,
-                 mount: CameraMount = CameraMount(), confidence_min: float = 0.4,
+                 mount: CameraMount = DEFAULT_MOUNT, confidence_min: float = 0.4,
                  coast_s: float = 8.0, match_radius_m: float = 4.0,
                  frame_rate_hz: float = FRAME_RATE_HZ, obstacle_map: ObstacleMap | None = None) -> None:
         self.capture = capture

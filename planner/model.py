@@ -5,10 +5,11 @@ image (3 channels, in [-1, 1]) and the start and goal heat maps (2 channels, in 
 along channels; plus the diffusion step as sinusoidal features. Output: x0 (B×3×64×64).
 
 After the paper: a conditional UNet DDPM that predicts x0 (not ε) from the image, the start and
-the goal. Ours: the exact layout, sized for a 2-core CPU (3 levels, one self-attention block at the coarsest level so the path can be routed across the whole image), the
-conditioning by channel concatenation, and the step features computed outside the network
-(``planner.schedule.timestep_features``) so that the exported ONNX graph holds only convolutions, matrix products
-and pointwise operations.
+the goal. Ours: the exact layout, sized for a 2-core CPU (3 levels, one self-attention block at
+the coarsest level so the path can be routed across the whole image), the conditioning by
+channel concatenation, and the step features computed outside the network
+(``planner.schedule.timestep_features``) so that the exported ONNX graph holds only
+convolutions, matrix products and pointwise operations.
 """
 from __future__ import annotations
 

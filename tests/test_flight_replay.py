@@ -3,7 +3,6 @@ must read it the way ArduPilot meant it (modes, armed bit, position, home, batte
 from __future__ import annotations
 
 import threading
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -85,7 +85,9 @@ ABSURD = st.sampled_from([math.nan, math.inf, -math.inf, 1e38, -1e38, 0.0])
 @given(x=ABSURD, y=ABSURD, z=ABSURD, roll=ABSURD)
 def test_valid_frames_with_absurd_values(pair, x, y, z, roll):
     peer, link = pair
-    sane_attitude = lambda: peer.mav.attitude_encode(peer.time_boot_ms(), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0).pack(peer.mav)
+    def sane_attitude() -> bytes:
+        return peer.mav.attitude_encode(peer.time_boot_ms(), 0.1, 0.0, 0.0, 0.0, 0.0, 0.0).pack(peer.mav)
+
     assert _send_until(peer, link, sane_attitude, lambda t: math.isfinite(t.roll_rad)) is not None
     peer.send(peer.mav.local_position_ned_encode(peer.time_boot_ms(), x, y, z, x, y, z))
     peer.send(peer.mav.attitude_encode(peer.time_boot_ms(), roll, roll, roll, 0.0, 0.0, 0.0))

@@ -131,8 +131,8 @@ def test_at_shows_the_tree_and_blackboard_of_the_log_line_at_that_time(flown, ca
         if node["ticked"]:
             shown = f"{node['name']} [{symbols[Status[node['status']]]}]"
             assert shown + (f" -- {node['message']}" if node["message"] else "") in out, shown
-    position = next(l["blackboard"]["/vehicle/position_ned"] for l in reversed(lines[:at + 1])
-                    if "/vehicle/position_ned" in l["blackboard"])
+    position = next(line["blackboard"]["/vehicle/position_ned"] for line in reversed(lines[:at + 1])
+                    if "/vehicle/position_ned" in line["blackboard"])
     assert re.search(r"^    /vehicle/position_ned +: " + re.escape(json.dumps(position, separators=(", ", ": "))) + "$",
                      out, re.M), out
 
@@ -192,7 +192,7 @@ def test_html_slider_shows_each_ticks_tree_in_chromium(flown, tmp_path):
         tree_html = re.search(r'<pre id="tree">(.*?)</pre>', dom, re.S).group(1)
         assert html.unescape(re.sub(r"<[^>]+>", "", tree_html)) == tree_at(history, index, symbols)
         board = html.unescape(re.search(r'<pre id="board">(.*?)</pre>', dom, re.S).group(1))
-        assert f'/vehicle/mode' in board and json.dumps(history.blackboard_at(index)["/vehicle/mode"]) in board
+        assert '/vehicle/mode' in board and json.dumps(history.blackboard_at(index)["/vehicle/mode"]) in board
         # the vehicle's marker sits on the map where the blackboard says the vehicle was
         north, east, _ = history.blackboard_at(index)["/vehicle/position_ned"]
         x, y = (float(v) for v in re.search(r'<circle id="vehicle" cx="([-0-9.e]+)" cy="([-0-9.e]+)"', dom).groups())

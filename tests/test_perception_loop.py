@@ -36,7 +36,9 @@ def _goal_ne(box: np.ndarray) -> np.ndarray:
 
 def _targets(boxes: list[np.ndarray | None]) -> list[dict]:
     """The target after each frame, one frame showing each box in turn."""
-    capture = lambda pose, t_s: Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
+    def capture(pose, t_s) -> Capture:
+        return Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
+
     loop = PerceptionLoop(capture, ScriptedDetector(boxes), INTRINSICS, confidence_min=0.3)
     site_ne = (_goal_ne(LEFT_BOX) + _goal_ne(RIGHT_BOX)) / 2.0
     look_for = {"role": "victim", "near_ne": site_ne.tolist()}

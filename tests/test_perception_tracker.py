@@ -135,4 +135,4 @@ def test_no_track_is_lost_and_has_no_position():
     tracker = GoalTracker()
     assert tracker.state == "lost"
     with pytest.raises(RuntimeError, match="no track yet"):
-        tracker.position_ne
+        _ = tracker.position_ne
