@@ -16,6 +16,7 @@ import time
 os.environ["MAVLINK20"] = "1"
 
 from pymavlink import mavutil  # noqa: E402  (must follow MAVLINK20)
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402, F401  (the dialect, for flight/)
 
 from common.errors import InputError  # noqa: E402
 from flight.errors import LinkError  # noqa: E402
