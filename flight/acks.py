@@ -11,7 +11,7 @@ from __future__ import annotations
 import threading
 import time
 from collections import defaultdict, deque
-from typing import Callable, Hashable, Protocol, Sequence
+from typing import Any, Callable, Hashable, Protocol, Sequence
 
 from flight.connection import mavlink
 from flight.errors import CommandRejected, CommandTimeout
@@ -107,7 +107,7 @@ class ReplyRouter:
 
 def request_reply(router: ReplyRouter, key: Hashable, send: Callable[[int], None], *, what: str,
                   timeout_s: float, retries: int,
-                  is_final: Callable[[object], bool] = lambda msg: True):
+                  is_final: Callable[[Any], bool] = lambda msg: True) -> Any:
     """Send (``send(attempt)``, attempt 0 first) until a reply for ``key`` arrives.
 
     Makes ``1 + retries`` attempts of ``timeout_s`` each, then raises :class:`CommandTimeout`.

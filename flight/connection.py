@@ -67,7 +67,7 @@ def _reconnect_quietly(conn: mavutil.mavtcp) -> None:
             conn.port.close()
             conn.port = None
         conn.do_connect()
-        conn.fd = conn.port.fileno()
+        conn.fd = conn.port.fileno() if conn.port is not None else None
 
     def close() -> None:
         if conn.port is not None:

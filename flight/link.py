@@ -17,7 +17,7 @@ import logging
 import threading
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -31,6 +31,8 @@ from flight.telemetry import Telemetry, TelemetryCache
 from flight.tlog import TlogWriter
 
 __all__ = ["VehicleLink", "Telemetry"]
+
+Vector = Sequence[float] | np.ndarray     # a NED triple, as a list or a numpy array
 
 log = logging.getLogger(__name__)
 
@@ -74,7 +76,7 @@ class VehicleLink:
         self.on_link_lost = on_link_lost
         self._tlog_path = Path(tlog_path) if tlog_path is not None else None
         self._tlog: TlogWriter | None = None
-        self._conn = None
+        self._conn: Any = None        # pymavlink's mavfile, untyped
         # The link's clock: heartbeat ages, waits on the vehicle, tlog stamps. A real vehicle's
         # is the wall clock; a lockstep dry run passes the simulated one (flight.telemetry).
         self._clock = clock or time.monotonic
@@ -116,7 +118,7 @@ class VehicleLink:
         if self._cache.wait_until(lambda t: t.heartbeat_count > 0, timeout_s) is None:
             self.close()
             raise LinkError(f"{self.url}: no autopilot HEARTBEAT within {timeout_s:.0f} s")
-        system, component = self._cache.vehicle_ids
+        system, component = self.vehicle_ids
         log.info("vehicle %d/%d on %s", system, component, self.url)
         if request_streams:
             self.request_streams()
@@ -163,8 +165,10 @@ class VehicleLink:
                  on_retry: Callable[[int, BaseException, float], None] | None = None) -> object:
         """``call()`` (a command of this link's), tried again on a temporary refusal or no answer
         for up to ``budget_s`` of vehicle time (:mod:`flight.retry`)."""
-        return with_retries(call, what=what, budget_s=budget_s, clock_s=self._clock,
-                            wait_s=lambda seconds: self._cache.wait_until(lambda t: False, seconds, on_clock=True),
+        def wait_s(seconds: float) -> None:
+            self._cache.wait_until(lambda t: False, seconds, on_clock=True)
+
+        return with_retries(call, what=what, budget_s=budget_s, clock_s=self._clock, wait_s=wait_s,
                             on_retry=on_retry)
 
     def wait_telemetry(self, predicate: Callable[[Telemetry], bool], timeout_s: float) -> Telemetry | None:
@@ -192,7 +196,7 @@ class VehicleLink:
 
     # --- commands -------------------------------------------------------------------------------
 
-    def command_long(self, command: int, params: Sequence[float] = ()) -> object:
+    def command_long(self, command: int, params: Vector = ()) -> object:
         """Send one COMMAND_LONG (up to 7 params) and return its accepted COMMAND_ACK."""
         self._require_link()
         padded = (list(params) + [0.0] * 7)[:7]
@@ -251,8 +255,8 @@ class VehicleLink:
             raise VehicleError("cannot hold: no position estimate yet")
         self.send_position_target_ned(position_ned)
 
-    def send_position_target_ned(self, position_ned: Sequence[float], yaw_rad: float | None = None,
-                                 velocity_ned: Sequence[float] | None = None) -> None:
+    def send_position_target_ned(self, position_ned: Vector, yaw_rad: float | None = None,
+                                 velocity_ned: Vector | None = None) -> None:
         """One SET_POSITION_TARGET_LOCAL_NED: a position, with an optional velocity feed-forward."""
         self._send_local_target(position_ned, velocity_ned, yaw_rad)
 
@@ -341,17 +345,17 @@ class VehicleLink:
             raise ValueError(f"parameter name {name!r} must be 1 to {_PARAM_ID_MAX_LEN} characters")
         return name.upper()
 
-    def _param_request(self, what: str, param_id: str, encode: Callable[[object], object]):
+    def _param_request(self, what: str, param_id: str, encode: Callable[[Any], Any]) -> Any:
         """Send ``encode(mav)`` until a PARAM_VALUE for ``param_id`` answers it."""
         self._require_link()
         return acks.request_reply(self._router, ("PARAM_VALUE", param_id),
                                   lambda attempt: self._send(encode(self._conn.mav)),
                                   what=what, timeout_s=self.ack_timeout_s, retries=self.ack_retries)
 
-    def _send_command_long(self, command: int, params: Sequence[float], confirmation: int) -> None:
+    def _send_command_long(self, command: int, params: Vector, confirmation: int) -> None:
         self._send(self._conn.mav.command_long_encode(*self.vehicle_ids, command, confirmation, *params))
 
-    def _send_local_target(self, position_ned: Sequence[float], velocity_ned: Sequence[float] | None,
+    def _send_local_target(self, position_ned: Vector, velocity_ned: Vector | None,
                            yaw_rad: float | None) -> None:
         if self._cache.vehicle_ids is None:
             raise LinkError(f"{self.url}: not connected")

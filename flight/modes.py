@@ -19,7 +19,7 @@ def mode_number(name: str) -> int:
     try:
         return COPTER_MODES[name.upper()]
     except KeyError:
-        known = ", ".join(sorted(COPTER_MODES, key=COPTER_MODES.get))
+        known = ", ".join(sorted(COPTER_MODES, key=lambda mode: COPTER_MODES[mode]))
         raise ValueError(f"unknown ArduCopter mode {name!r}; known modes: {known}") from None
 
 

@@ -151,8 +151,10 @@ def run_one(config: CampaignConfig, seed: RunSpec | int) -> RunResult:
         shutil.rmtree(log_dir)
     if spec.family is not None:   # the scenario's files stay beside its logs: the run can be flown again
         mission_path = handover_scenario(spec.family, seed).write(log_dir / "scenario")
-    else:
+    elif config.mission_path is not None:
         mission_path = config.mission_path
+    else:
+        raise ValueError("a campaign run needs a mission or a world family")
     mission = load_mission(mission_path)
     if config.detector is not None:
         mission = dataclasses.replace(mission, perception=dataclasses.replace(mission.perception,

@@ -120,7 +120,8 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
     params = sitl_params(mission, world.arena.ceiling_m)
     params.update(faults.sitl_params() if faults is not None else {})
     params.update(sitl_params_override or {})
-    config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=tuple(float(v) for v in world.home_ned),
+    home_n, home_e, home_d = (float(v) for v in world.home_ned)
+    config = SitlConfig(ekf_ready_s=EKF_READY_S, home_ned=(home_n, home_e, home_d),
                         params=params, seed=seed, world=world, body_radius_m=mission.vehicle.radius_m)
     key_file = mission.vehicle.signing_key_file
     lockstep = Lockstep(hold_at_s=LOCKSTEP_START_S, speedup=speedup)

@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from pymavlink import mavutil
 
 from mission.schema import ApproachStep, Mission
@@ -172,7 +173,7 @@ def check_geofence(record: FlightRecord, mission: Mission) -> list[Violation]:
     if fence is None:
         return []
     for t_s, north, east, down, _, _ in record.positions:
-        if not fence.contains((north, east, down), margin_m=GEOFENCE_TOLERANCE_M):
+        if not fence.contains(np.array([north, east, down]), margin_m=GEOFENCE_TOLERANCE_M):
             return [Violation("geofence", t_s, f"at north {north:.2f} m, east {east:.2f} m, "
                                                f"altitude {-down:.2f} m, outside the geofence")]
     return []

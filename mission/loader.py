@@ -83,6 +83,12 @@ class _Section:
             raise self.error(key, f"must be one of {', '.join(choices)}, not {value!r}")
         return value
 
+    def word(self, key: str, default: str | None = None, *, choices: tuple[str, ...] | None = None) -> str:
+        """:meth:`text` for a field that always has a value: required when ``default`` is None."""
+        value = self.text(key, default, required=default is None, choices=choices)
+        assert value is not None
+        return value
+
     def path_text(self, key: str) -> Path | None:
         """A file path given relative to the mission file, resolved; None where the key is absent."""
         text = self.text(key)
@@ -116,7 +122,7 @@ def load_mission(path: str | Path, *, load_world: Callable[[Path], Any] | None =
     file = str(path)
     data = load_yaml(path)
     top = _Section(data, file, "", 1)
-    name = top.text("name", required=True)
+    name = top.word("name")
     world_path, world = _world(top, load_world)
     sites_ne = _sites(top, world)
     vehicle_section = top.section("vehicle")
@@ -151,7 +157,8 @@ def _world(top: _Section, load_world: Callable[[Path], Any] | None) -> tuple[Pat
     if not world_path.is_file():
         raise top.error("world", f"no world file at {world_path}")
     if load_world is None:
-        from sim.world import load_world  # only dry runs and site checks need the simulator
+        from sim.world import load_world as load_world_file  # only dry runs and site checks need the simulator
+        return world_path, load_world_file(world_path)
     return world_path, load_world(world_path)
 
 
@@ -212,7 +219,7 @@ def _safety(section: _Section, world: Any, vehicle: VehicleConfig) -> SafetyConf
         link_ride_out_s=(section.number("link_ride_out_s", positive=True, maximum=60.0)
                          if section.has("link_ride_out_s") else None),
         hold_s=section.number("hold_s", SafetyConfig.hold_s, minimum=0.0, maximum=60.0),
-        on_fault=section.text("on_fault", SafetyConfig.on_fault, choices=FAULT_ACTIONS),
+        on_fault=section.word("on_fault", SafetyConfig.on_fault, choices=FAULT_ACTIONS),
     )
     if geofence is not None and vehicle.altitude_m >= geofence.ceiling_m:
         raise section.error("geofence", f"vehicle.altitude_m {vehicle.altitude_m:g} is not below the "
@@ -246,8 +253,8 @@ def _planner(section: _Section) -> PlannerConfig:
                                     or not 1 <= steps_value <= 1000):
         raise section.error("sampling_steps", f"must be a whole number from 1 to 1000, not {_describe(steps_value)}")
     config = PlannerConfig(  # the defaults are PlannerConfig's own
-        kind=section.text("kind", PlannerConfig.kind, choices=PLANNERS),
-        transit=section.text("transit", PlannerConfig.transit, choices=TRANSITS),
+        kind=section.word("kind", PlannerConfig.kind, choices=PLANNERS),
+        transit=section.word("transit", PlannerConfig.transit, choices=TRANSITS),
         replan_period_s=section.number("replan_period_s", PlannerConfig.replan_period_s, positive=True,
                                        maximum=60.0),
         replan_goal_moved_m=section.number("replan_goal_moved_m", PlannerConfig.replan_goal_moved_m,
@@ -260,7 +267,7 @@ def _planner(section: _Section) -> PlannerConfig:
 
 def _perception(section: _Section) -> PerceptionConfig:
     # The defaults are PerceptionConfig's own.
-    detector = section.text("detector", PerceptionConfig.detector, choices=DETECTORS)
+    detector = section.word("detector", PerceptionConfig.detector, choices=DETECTORS)
     weights = section.path_text("weights")
     if weights is not None and not weights.is_file():
         raise section.error("weights", f"no weights file at {weights}")
@@ -321,13 +328,15 @@ def _step_kind(item: Any, file: str, field: str, line: int | None) -> tuple[str,
 
 def _step_section(value: Any, file: str, field: str, line: int | None, shorthand: str) -> _Section:
     """A step's parameters: a mapping, or one scalar that stands for its ``shorthand`` key."""
+    data: Any
     if value is None:
         data = LineDict()
     elif isinstance(value, dict):
         data = value
     else:
         data = LineDict({shorthand: value})
-        data.key_lines[shorthand] = line
+        if line is not None:
+            data.key_lines[shorthand] = line
     data.line = getattr(data, "line", None) or line
     return _Section(data, file, field, line)
 
@@ -363,7 +372,7 @@ def _goto(index, line, value, file, field, vehicle, safety, sites_ne, found_near
 
 def _find(index, line, value, file, field, vehicle, safety, sites_ne, found_near) -> Step:
     section = _step_section(value, file, field, line, "role")
-    role = section.text("role", required=True)
+    role = section.word("role")
     near = _site(section, "near", sites_ne)
     timeout_s = section.number("timeout_s", 60.0, positive=True, maximum=3600.0)
     section.finish()
@@ -373,7 +382,7 @@ def _find(index, line, value, file, field, vehicle, safety, sites_ne, found_near
 
 def _approach(index, line, value, file, field, vehicle, safety, sites_ne, found_near) -> Step:
     section = _step_section(value, file, field, line, "target")
-    target = section.text("target", required=True)
+    target = section.word("target")
     if target not in found_near:
         raise section.error("target", f"no earlier find step looks for {target!r}")
     standoff_m = section.number("standoff_m", safety.standoff_m, positive=True, maximum=20.0)

@@ -48,7 +48,7 @@ class PeopleMemory:
         for ne in (np.asarray(p, dtype=float) for p in people_ne):
             distances = [np.linalg.norm(place.ne - ne) if i not in matched else np.inf
                          for i, place in enumerate(self.places)]
-            nearest = int(np.argmin(distances)) if distances else -1
+            nearest = int(np.argmin(np.array(distances, dtype=float))) if distances else -1
             if nearest >= 0 and distances[nearest] < FOLLOW_M:
                 place = self.places[nearest]
                 place.ne, place.last_s, place.hits, place.misses = ne, time_s, place.hits + 1, 0

@@ -48,8 +48,8 @@ class ApproachPlanner:
         self._lock = threading.Lock()
         if kind == "diffusion":
             from planner.api import Planner
-            kwargs = {} if sampling_steps is None else {"steps": sampling_steps}
-            self._diffusion = Planner.from_weights(**kwargs)
+            self._diffusion = (Planner.from_weights() if sampling_steps is None
+                               else Planner.from_weights(steps=sampling_steps))
 
     def plan(self, frame: Frame, vehicle_ned: np.ndarray, goal_ned: np.ndarray, standoff_m: float,
              altitude_m: float) -> ApproachPlan:

@@ -27,10 +27,14 @@ DISTANCE_BINS_M = ((0.0, 4.0), (4.0, 8.0), (8.0, float("inf")))
 
 
 class PersonTruth(Protocol):
-    box_xyxy_px: np.ndarray
-    visible_box_xyxy_px: np.ndarray | None
-    visible_fraction: float
-    distance_m: float
+    @property
+    def box_xyxy_px(self) -> np.ndarray: ...
+    @property
+    def visible_box_xyxy_px(self) -> np.ndarray | None: ...
+    @property
+    def visible_fraction(self) -> float: ...
+    @property
+    def distance_m(self) -> float: ...
 
 
 def iou_matrix(boxes_a: np.ndarray, boxes_b: np.ndarray) -> np.ndarray:

@@ -171,7 +171,7 @@ class ApproachTarget(MissionBehaviour):
         goal = (float(goal_ned[0]), float(goal_ned[1]))
         return KeepOut(mission.vehicle.radius_m + CLEARANCE_MARGIN_M, mission.safety.standoff_m + PERSON_MARGIN_M,
                        mission.safety.geofence,
-                       tuple(tuple(float(v) for v in ne) for ne in self.ctx.people_near_ne(self.now_s())),
+                       tuple((float(ne[0]), float(ne[1])) for ne in self.ctx.people_near_ne(self.now_s())),
                        discs=((*goal, self.standoff_m), *self.avoid_ne), spare=((*goal, GOAL_BODY_REACH_M),),
                        hard_clearance_m=mission.vehicle.radius_m + HARD_MARGIN_M,
                        person_hard_m=mission.safety.standoff_m, never_clearance_m=mission.vehicle.radius_m,
@@ -187,6 +187,8 @@ class ApproachTarget(MissionBehaviour):
 
     def _fly(self, goal_ned: np.ndarray) -> None:
         job, self.job = self.job, None
+        if job is None:
+            return
         if job.error is not None:
             self.logger.warning(f"planning failed: {job.error}")
             return
@@ -234,7 +236,7 @@ class ApproachTarget(MissionBehaviour):
     def _must_hold(self, target: dict, distance_m: float) -> str | None:
         """Why the vehicle must not move now (None: it may)."""
         frame = self.ctx.latest_frame
-        if frame_blind(frame) or self.now_s() - frame.time_s > BLIND_AFTER_S:
+        if frame is None or frame_blind(frame) or self.now_s() - frame.time_s > BLIND_AFTER_S:
             return "camera blind"
         fresh = (target.get("state") == "tracking" and target.get("last_seen_s") is not None
                  and self.now_s() - float(target["last_seen_s"]) <= FRESH_S)
@@ -281,10 +283,11 @@ class ApproachTarget(MissionBehaviour):
 
     def _back_off(self) -> Status:
         """Fly back out to the stand-off (a position target: straight back along the way in), then fail."""
+        assert self.backing_off_ned is not None
         if horizontal_distance_m(self.position_ned(), self.backing_off_ned) < FENCE_ARRIVAL_M:
             self.ctx.stop_flying()
             self.backing_off_ned = None
-            self.feedback_message = self.failure
+            self.feedback_message = self.failure or "backed off"
             return Status.FAILURE
         self.ctx.link.send_position_target_ned(self.backing_off_ned, yaw_rad=self.read(bb.YAW_RAD, 0.0))
         self.feedback_message = f"backing off: {self.failure}"

@@ -188,7 +188,7 @@ class ExpandingSquare(MissionBehaviour):
         self._begin_leg()
 
     def _begin_leg(self) -> None:
-        avoid = ()
+        avoid: tuple[tuple[float, float, float], ...] = ()
         target = (self.read(bb.target_key(self.role)) or {}) if self.role is not None else {}
         if target.get("goal_ned") is not None:
             keep_m = self.standoff_m + min(SEARCH_SPREAD_CAP_M, max(COAST_MARGIN_M, 2.0 * spread_m(target)))

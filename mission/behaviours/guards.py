@@ -77,7 +77,7 @@ LOW_BATTERY = "battery"    # how a battery trip's reason begins
 
 def low_battery(reason: str | None) -> bool:
     """Whether a guard's trip ``reason`` is the battery's."""
-    return bool(reason) and reason.startswith(LOW_BATTERY)
+    return reason is not None and reason.startswith(LOW_BATTERY)
 
 
 class BatteryAbove(SafetyGuard):

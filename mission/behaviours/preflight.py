@@ -35,6 +35,7 @@ class PreflightCheck(MissionBehaviour):
         self.job = Job(self.ctx, self.problems)
 
     def update(self) -> Status:
+        assert self.job is not None       # made in initialise()
         status = self.job.poll("parameters", self)
         if status is not None:
             return status

@@ -48,6 +48,7 @@ class Takeoff(MissionBehaviour):
         link.takeoff(self.target_altitude_m)
 
     def update(self) -> Status:
+        assert self.job is not None       # made in initialise()
         status = self.job.poll("arming and take-off", self)
         if status is not None:
             return status
@@ -87,7 +88,8 @@ class FlyTo(MissionBehaviour):
     def _begin_leg(self) -> None:
         last = self.leg == len(self.points_ne) - 1
         label = self.site if last else f"via point {self.leg + 1} to {self.site}"
-        self.ctx.navigator.begin(Leg(tuple(float(v) for v in self.points_ne[self.leg]), label, SITE_TOLERANCE_M))
+        north, east = (float(v) for v in self.points_ne[self.leg])
+        self.ctx.navigator.begin(Leg((north, east), label, SITE_TOLERANCE_M))
 
     def update(self) -> Status:
         status = self.ctx.navigator.update()
@@ -217,6 +219,7 @@ class Grip(MissionBehaviour):
                        budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
 
     def update(self) -> Status:
+        assert self.job is not None       # made in initialise()
         status = self.job.poll("gripper acknowledgement", self)
         if status is not None:
             return status

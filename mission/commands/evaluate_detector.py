@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     timed = {size: YoloOnnxDetector(weights, input_size=size) for size in latency_sizes}
 
     tally = DetectionTally(conf_threshold=args.conf)
-    frames_rgb = []
+    frames_rgb: list = []
     for item in split_frames(args.split, args.frames, seed=args.seed, width=width, height=height):
         people = item.frame.people
         tally.add_frame(detector.detect(item.frame.rgb), people, [labelled(p) for p in people])

@@ -248,6 +248,7 @@ def _draw_goals(ax: plt.Axes, estimates: list[GoalEstimate], colours: dict[str, 
         with_cov = [estimate for estimate in mine if estimate.covariance_ne is not None]
         step = max(1, math.ceil(len(with_cov) / MAX_ELLIPSES_PER_ROLE))
         for i, estimate in enumerate(with_cov[::step]):
+            assert estimate.covariance_ne is not None
             ax.add_patch(_ellipse(estimate.goal_ne, estimate.covariance_ne, colour,
                                   f"{role} goal {ELLIPSE_SIGMA:g}σ" if i == 0 else None))
 
@@ -265,8 +266,8 @@ def _draw_steps(ax: plt.Axes, key_ax: plt.Axes, log: FlightLog) -> None:
         ax.plot(start_ned[1], start_ned[0], "o", ms=6, color=colour, mec="black", mew=0.5, zorder=7)
         ax.annotate(run.name.split()[0], (start_ned[1], start_ned[0]), xytext=(-10, 4), textcoords="offset points",
                     fontsize=8, weight="bold", zorder=8)
-        if run.end_s is not None:
-            end_ned = track.position_at(run.end_s)
+        end_ned = track.position_at(run.end_s) if run.end_s is not None else None
+        if end_ned is not None:
             ax.plot(end_ned[1], end_ned[0], "s", ms=5, color=colour, mec="black", mew=0.5, zorder=7)
     fallbacks = episodes.fallbacks(log.history, log.summary)
     preempted = [fallback for fallback in fallbacks if fallback.kind == "safe state"]

@@ -148,7 +148,7 @@ def _grown(like: FloorGrid, occupied: np.ndarray, people: np.ndarray, people_ne,
         if low_m >= MAX_AGE_MARGIN_M - 1e-9:
             band = occupied & (age_margin_m >= low_m - 1e-9)
         if band.any():
-            blocked |= inflate(band, clearance_m + 0.5 * resolution_m + low_m, resolution_m)
+            blocked |= inflate(band, clearance_m + 0.5 * resolution_m + float(low_m), resolution_m)
     # the depth shows a body's surface, its centre (where the stand-off is measured) is behind it
     blocked |= inflate(people, person_m - BODY_RADIUS_M, resolution_m)
     blocked |= _discs(like, people_ne, person_m)

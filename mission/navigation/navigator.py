@@ -115,11 +115,11 @@ class Navigator:
         self.state = NavState.BLOCKED
         self.message = ""
         self.plans = 0
-        self._job = None
+        self._job: Future | None = None
         self._leg_id = 0              # begin() starts a new leg; retarget() keeps the leg's id
         self._job_leg_id = -1
         self._route: Route | None = None
-        self._route_ned: np.ndarray | None = None
+        self._route_ned: np.ndarray = np.zeros((0, 3))
         self._planned_s = -math.inf
         self._hold_ned: np.ndarray | None = None
         self._turn_yaw_rad = 0.0
@@ -136,13 +136,20 @@ class Navigator:
         self._disturbance_s = 0.0
         self._held_since_s = 0.0
 
+    @property
+    def active_leg(self) -> Leg:
+        """The leg being flown (only asked for while there is one)."""
+        if self.leg is None:
+            raise RuntimeError("no leg")
+        return self.leg
+
     # --- the behaviours' side ---------------------------------------------------------------------
 
     def begin(self, leg: Leg) -> None:
         """Start a new leg (dropping whatever the last one was doing)."""
         self.leg = leg
         self._leg_id += 1
-        self._route = self._route_ned = None
+        self._route, self._route_ned = None, np.zeros((0, 3))
         self._look = 0
         self._turns = 0
         self._stops = []
@@ -157,7 +164,7 @@ class Navigator:
         if self.leg is None or self.state in (NavState.ARRIVED, NavState.BLOCKED):
             self.begin(leg)
             return
-        if math.dist(leg.goal_ne, self.leg.goal_ne) < moved_m:
+        if math.dist(leg.goal_ne, self.active_leg.goal_ne) < moved_m:
             return
         self.leg = leg
         self._planned_s = -math.inf
@@ -167,7 +174,7 @@ class Navigator:
         if self.leg is not None and self.state not in (NavState.ARRIVED, NavState.BLOCKED):
             self._job = None
             self._hold_here()
-            self._set(NavState.PLANNING, f"link back: planning to {self.leg.label}")
+            self._set(NavState.PLANNING, f"link back: planning to {self.active_leg.label}")
 
     def displaced(self, target_ned: np.ndarray) -> None:
         """A reflex (mission.keeper) has sent the vehicle to ``target_ned``: hold there, not at the
@@ -176,7 +183,7 @@ class Navigator:
         self._hold_ned = np.asarray(target_ned, dtype=float).copy()
         self._held_since_s = self.ctx.now_s()
         if self.leg is not None and self.state not in (NavState.ARRIVED, NavState.BLOCKED, NavState.PLANNING):
-            self._set(NavState.PLANNING, f"kept clear: planning to {self.leg.label}")
+            self._set(NavState.PLANNING, f"kept clear: planning to {self.active_leg.label}")
 
     def halt(self) -> None:
         """Stop the leg and hold where the vehicle is."""
@@ -221,15 +228,16 @@ class Navigator:
         """Start a plan on a worker from where the vehicle is (with the map as of now)."""
         ctx = self.ctx
         if self.straight:
-            self._job = Future()
-            self._job.set_result(Route(np.array([position_ned[:2], self.leg.goal_ne]), 0.0, True))
+            done: Future = Future()
+            done.set_result(Route(np.array([position_ned[:2], self.active_leg.goal_ne]), 0.0, True))
+            self._job = done
             self._job_leg_id = self._leg_id
             self._planned_s = math.inf        # never again for this leg
             return
         push_m = self.disturbance_m
         keep = KeepOut(self.clearance_m + push_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M + push_m,
                        ctx.mission.safety.geofence,
-                       tuple(tuple(float(v) for v in ne) for ne in ctx.people_near_ne(now_s)), self.leg.avoid_ne,
+                       tuple((float(ne[0]), float(ne[1])) for ne in ctx.people_near_ne(now_s)), self.active_leg.avoid_ne,
                        hard_clearance_m=self.hard_clearance_m + push_m,
                        person_hard_m=ctx.mission.safety.standoff_m + push_m,
                        never_clearance_m=ctx.mission.vehicle.radius_m,
@@ -260,10 +268,10 @@ class Navigator:
             return
         route_ned = np.column_stack([route.points_ne, np.full(len(route.points_ne), -self.altitude_m)])
         route_ned = continue_from(position_ned, route_ned)
-        self.ctx.record(event="route", leg=self.leg.label, waypoints=len(route_ned),
+        self.ctx.record(event="route", leg=self.active_leg.label, waypoints=len(route_ned),
                         reached_goal=route.reached_goal)
         # on the blackboard so that the status log (and ``inspect --plot``) keeps every route flown
-        self._board.set(bb.ROUTE, {"leg": self.leg.label, "time_s": now_s, "waypoints_ned": route_ned})
+        self._board.set(bb.ROUTE, {"leg": self.active_leg.label, "time_s": now_s, "waypoints_ned": route_ned})
         heading_rad = _heading_along(route_ned, HEADING_POINT_M)
         end_m = horizontal_distance_m(position_ned, route_ned[-1])
         if end_m < ARRIVE_M:
@@ -278,19 +286,19 @@ class Navigator:
             self._turns = 0
         self._route, self._route_ned = route, route_ned
         self.ctx.streamer.fly_path(route_ned, self.speed_mps, face_along=True)
-        self._set(NavState.FLYING, f"flying to {self.leg.label}: {end_m:.1f} m")
+        self._set(NavState.FLYING, f"flying to {self.active_leg.label}: {end_m:.1f} m")
 
     def _no_route(self, now_s: float, position_ned: np.ndarray, yaw_rad: float) -> None:
         """No way to the goal in what the map holds: look round, heading by heading."""
         if self._look >= len(LOOK_HEADINGS_DEG):
-            self._stop(position_ned, f"no way to {self.leg.label}: looked all round")
-            self._set(NavState.BLOCKED, f"no way to {self.leg.label} (looked all round)")
-            self.ctx.record(event="blocked", leg=self.leg.label, message=self.message)
+            self._stop(position_ned, f"no way to {self.active_leg.label}: looked all round")
+            self._set(NavState.BLOCKED, f"no way to {self.active_leg.label} (looked all round)")
+            self.ctx.record(event="blocked", leg=self.active_leg.label, message=self.message)
             return
-        bearing_rad = math.atan2(self.leg.goal_ne[1] - position_ned[1], self.leg.goal_ne[0] - position_ned[0])
+        bearing_rad = math.atan2(self.active_leg.goal_ne[1] - position_ned[1], self.active_leg.goal_ne[0] - position_ned[0])
         heading_rad = bearing_rad + math.radians(LOOK_HEADINGS_DEG[self._look])
         self._look += 1
-        self.ctx.record(event="look", leg=self.leg.label, look=self._look, heading_deg=round(math.degrees(heading_rad)))
+        self.ctx.record(event="look", leg=self.active_leg.label, look=self._look, heading_deg=round(math.degrees(heading_rad)))
         self._begin_turn(now_s, position_ned, heading_rad, f"no way yet: looking ({self._look} of {len(LOOK_HEADINGS_DEG)})")
 
     # --- turning to look ------------------------------------------------------------------------------
@@ -320,12 +328,12 @@ class Navigator:
     def _fly(self, now_s: float, position_ned: np.ndarray, velocity_ned: np.ndarray, yaw_rad: float) -> None:
         done, remaining_m = self.ctx.streamer.progress
         end_m = horizontal_distance_m(position_ned, self._route_ned[-1])
-        if done and end_m < ARRIVE_M:
+        if done and end_m < ARRIVE_M and self._route is not None:
             self._arrive(position_ned, self._route)
             return
         blocked = None if self.straight else self._guard(now_s, position_ned, velocity_ned, yaw_rad)
         if blocked is not None:
-            self.ctx.record(event="guard", leg=self.leg.label, reason=blocked)
+            self.ctx.record(event="guard", leg=self.active_leg.label, reason=blocked)
             # stopped again and again in one place: the plans do not get past it, look round instead
             self._stops = [p for p in self._stops if horizontal_distance_m(p, position_ned) < STUCK_RADIUS_M]
             self._stops.append(position_ned.copy())
@@ -336,7 +344,7 @@ class Navigator:
             return
         if self._job is None and now_s - self._planned_s >= self.replan_period_s:
             self._request(now_s, position_ned)
-        self.message = f"flying to {self.leg.label}: {remaining_m:.1f} m"
+        self.message = f"flying to {self.active_leg.label}: {remaining_m:.1f} m"
 
     def _guard(self, now_s: float, position_ned: np.ndarray, velocity_ned: np.ndarray, yaw_rad: float) -> str | None:
         """Why the vehicle must stop now, or None."""
@@ -366,9 +374,9 @@ class Navigator:
     # --- states ---------------------------------------------------------------------------------------
 
     def _arrive(self, position_ned: np.ndarray, route: Route) -> None:
-        end_m = horizontal_distance_m(position_ned, np.array(self.leg.goal_ne))
-        self._set(NavState.ARRIVED, f"at {self.leg.label} ({end_m:.2f} m)" if route.reached_goal
-                  else f"as near {self.leg.label} as the way allows ({end_m:.2f} m)")
+        end_m = horizontal_distance_m(position_ned, np.array(self.active_leg.goal_ne))
+        self._set(NavState.ARRIVED, f"at {self.active_leg.label} ({end_m:.2f} m)" if route.reached_goal
+                  else f"as near {self.active_leg.label} as the way allows ({end_m:.2f} m)")
 
     def _stop(self, position_ned: np.ndarray, why: str) -> None:
         if self.state != NavState.HOLDING:
@@ -402,7 +410,7 @@ class Navigator:
     def _blind(self, now_s: float) -> bool:
         from mission.perception_loop import frame_blind
         frame = self.ctx.latest_frame
-        return frame_blind(frame) or now_s - frame.time_s > BLIND_AFTER_S
+        return frame is None or frame_blind(frame) or now_s - frame.time_s > BLIND_AFTER_S
 
     def _set(self, state: NavState, message: str) -> None:
         self.state, self.message = state, message
