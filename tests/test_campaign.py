@@ -15,6 +15,8 @@ from mission.campaign import (COMMUNICATION_DROPOUT, CONTROLLER_TRACKING, LOW_BA
 from mission.cli import main
 from mission.invariants import read_tlog
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 REPO = Path(__file__).resolve().parents[1]
 SPEEDUP = 40.0
 HOP = f"""\

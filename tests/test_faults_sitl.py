@@ -14,6 +14,8 @@ from flight.link import VehicleLink
 from sim.faults_config import parse_faults
 from sim.sitl import SitlAutopilot, SitlConfig
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 SPEEDUP = 20.0
 PLAN = """\
 link: {packet_loss_pct: 10, blackouts_s: [[2.0, 3.0]]}

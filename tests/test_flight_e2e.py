@@ -16,6 +16,8 @@ from flight.setpoints import PathStreamer
 from sim.sitl import SitlAutopilot, SitlConfig
 from sitl_client import wait_sim
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 SPEEDUP = 20.0
 
 

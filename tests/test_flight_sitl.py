@@ -35,6 +35,7 @@ def _poll(condition, timeout_s: float, record=None) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_guided_mission_legs_end_to_end(sitl, tmp_path):
     link = VehicleLink(sitl.connect_url, tlog_path=tmp_path / "telemetry.tlog")
     try:

@@ -35,6 +35,8 @@ from mission.loader import load_mission
 from mission.statuslog import SUMMARY, TREE_LOG
 from perception.camera import CameraIntrinsics
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 MISSIONS = Path(__file__).resolve().parents[1] / "missions"
 SCENARIOS = {"accident_response": 4, "search_and_locate": 3}   # steps flown: to the first approach / find
 STEP_TIMEOUT_S = 30.0

@@ -16,6 +16,8 @@ from mission.statuslog import read_tree_log
 from perception.camera import CameraIntrinsics
 from sim.sitl.lockstep import Lockstep
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 CAMERA = CameraIntrinsics.d455(160, 120)
 WORLD = Path("missions/worlds/accident_response.yaml").resolve()
 

@@ -2,6 +2,8 @@
 dry run stopped by SIGINT leaving the vehicle in RTL with its logs closed."""
 from __future__ import annotations
 
+import pytest
+
 import json
 import os
 import signal
@@ -51,6 +53,7 @@ def test_dry_run_rejects_a_bad_speedup(capsys):
     assert "--speedup" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_sigint_brings_the_vehicle_to_rtl_and_closes_the_logs(tmp_path):
     process = subprocess.Popen(
         [sys.executable, "-m", "mission.cli", "dry-run", MISSION, "--speedup", "20", "--quiet",

@@ -15,6 +15,8 @@ from sim.world import load_world
 from mission.cli import main
 from mission.statuslog import read_tree_log
 
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
+
 SPEEDUP = 20.0
 NODE_FIELDS = {"id", "name", "class", "parent", "status", "message", "ticked"}
 

@@ -2,6 +2,8 @@
 run many times faster than real time."""
 from __future__ import annotations
 
+import pytest
+
 import json
 import textwrap
 
@@ -12,6 +14,8 @@ from mission.loader import load_mission
 from mission.outcome import exit_code
 from mission.statuslog import read_tree_log
 from perception.camera import CameraIntrinsics
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
 
 SPEEDUP = 20.0
 CAMERA = CameraIntrinsics.d455(160, 120)

@@ -18,6 +18,8 @@ from planner.model import UNetConfig
 from planner.train import TrainConfig, train
 from planner.torch_backend import load_unet
 
+pytestmark = pytest.mark.slow   # trains and evaluates a small planner
+
 TINY = DatasetConfig(seed=7, render_width=128, render_height=96)
 
 

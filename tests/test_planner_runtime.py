@@ -33,6 +33,7 @@ def _run_without_torch(body: str) -> subprocess.CompletedProcess:
                           cwd=Path(__file__).resolve().parents[1])
 
 
+@pytest.mark.slow
 def test_runtime_imports_and_plans_with_torch_blocked(tmp_path):
     view = json.loads((DATA / "planner_view.json").read_text())
     start = ",".join(str(x) for x in view["start_px"])

@@ -17,6 +17,7 @@ def _rate_hz(messages) -> float:
     return (len(times_s) - 1) / (times_s[-1] - times_s[0])
 
 
+@pytest.mark.slow
 def test_speedup_20_runs_60_simulated_seconds_in_well_under_6_wall_seconds():
     sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
     try:

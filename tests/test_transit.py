@@ -29,6 +29,7 @@ def fly(mission: Path, log_dir: Path, *extra: str) -> tuple[int, dict]:
 
 
 @pytest.mark.e2e
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["wall", "pillars", "crate"])
 def test_a_leg_with_obstacles_on_it_is_flown_round_them(name, tmp_path):
     code, summary = fly(DATA / "missions" / f"{name}.yaml", tmp_path)
@@ -41,6 +42,7 @@ def test_a_leg_with_obstacles_on_it_is_flown_round_them(name, tmp_path):
 
 
 @pytest.mark.e2e
+@pytest.mark.slow
 def test_the_same_leg_flown_blind_crashes_into_the_wall_and_says_so(tmp_path, capsys):
     mission = tmp_path / "blind.yaml"
     text = (DATA / "missions" / "wall.yaml").read_text().replace("../worlds/wall.yaml",
