@@ -424,6 +424,7 @@ GUARD_MARGIN_M = 0.05         # the invariants' margin over the body's radius: t
 STOP_MARGIN_M = 0.1
 PERSON_MARGIN_M = 0.35        # the detector's estimate of where someone stands is this good
 PERSON_TOLERANCE_M = 0.1      # the stand-off invariant's tolerance
+DEEPER_TOLERANCE_M = 0.02     # a route from inside the clearance may wobble this much deeper (cell rounding)
 
 
 def plan_leg(snapshot, start_ne: np.ndarray, leg: Leg, keep: KeepOut) -> Route | None:
@@ -442,7 +443,11 @@ def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.nda
                            clearance_m: float, drift_mps: float = 0.0) -> float | None:
     """How far along the route ahead of the vehicle it first passes within ``clearance_m`` of an
     occupied cell of ``snapshot`` (and the margin its age calls for at ``drift_mps``, as the
-    planning grid has it); None: it keeps clear for ``lookahead_m``."""
+    planning grid has it); None: it keeps clear for ``lookahead_m``.
+
+    A vehicle already inside that clearance (a gust, a reflex, an obstacle seen late) is only
+    stopped by a route that goes deeper in than it already is: the way out of a tight spot
+    starts inside it, and stopping on it would hold the vehicle there for good."""
     from mission.navigation.grid import MAX_AGE_MARGIN_M
     from planner.project import densify
     ahead_ned = continue_from(position_ned, route_ned)
@@ -454,7 +459,8 @@ def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.nda
     reach = int(math.ceil((clearance_m + MAX_AGE_MARGIN_M) / snapshot.resolution_m))
     cells = snapshot.cells_of(samples)
     rows, cols = occupied.shape
-    for (r, c), s_m, point_ne in zip(cells, along_m, samples):
+    allowed_m = 0.0                    # how far inside the clearance the route may run (where it starts)
+    for index, ((r, c), s_m, point_ne) in enumerate(zip(cells, along_m, samples)):
         r0, r1, c0, c1 = max(r - reach, 0), min(r + reach + 1, rows), max(c - reach, 0), min(c + reach + 1, cols)
         if r0 >= r1 or c0 >= c1:
             continue
@@ -463,7 +469,10 @@ def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.nda
             continue
         distance_m = np.linalg.norm(snapshot.centres_of(near) - point_ne, axis=1)
         margin_m = np.clip(drift_mps * age_s[near[:, 0], near[:, 1]], 0.0, MAX_AGE_MARGIN_M)
-        if np.any(distance_m < clearance_m + margin_m):
+        inside_m = float(np.max(clearance_m + margin_m - distance_m))
+        if index == 0:
+            allowed_m = max(0.0, inside_m) + DEEPER_TOLERANCE_M
+        elif inside_m > allowed_m:
             return float(s_m)
     return None
 
