@@ -15,7 +15,8 @@ autopilot's parameters.
 
 Named profiles (:data:`PROFILES`): ``none``; ``default``, a realistic flight with the failure
 causes the HumanDiffusion field trials report (perception loss, controller tracking errors
-from wind and a drifting estimate, communication dropouts); ``harsh``, several times worse.
+from wind and a drifting estimate, communication dropouts); ``harsh``, several times worse;
+``radio``, only the link's blackouts (up to 3 s) and packet loss.
 """
 from __future__ import annotations
 
@@ -72,6 +73,12 @@ PROFILES: dict[str, dict] = {
         "position_drift": {"rate_mps": 0.02},
         "wind": {"speed_mps": 1.0},
         "battery": {"sag_v": 0.6},
+    },
+    # Only the radio: the blackouts of an ordinary field link (up to 3 s, three in a flight) and
+    # 5% packet loss. They are shorter than ArduCopter's FS_GCS_TIMEOUT, so they must cost no mission.
+    "radio": {
+        "link": {"packet_loss_pct": 5.0,
+                 "blackouts_s": {"count": 3, "duration_s": [0.5, 3.0], "within_s": [15, 240]}},
     },
 }
 

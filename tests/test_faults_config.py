@@ -69,7 +69,15 @@ def test_profiles_none_is_empty_and_default_is_milder_than_harsh():
     assert 0 < default.miss_probability < harsh.miss_probability
     assert len(default.dropouts_s) < len(harsh.dropouts_s)
     assert np.hypot(*default.wind_ned_mps[:2]) < np.hypot(*harsh.wind_ned_mps[:2])
-    assert set(PROFILES) == {"none", "default", "harsh"}
+    assert set(PROFILES) == {"none", "default", "harsh", "radio"}
+
+
+def test_radio_profile_is_the_link_alone_and_every_blackout_shorter_than_the_gcs_failsafe():
+    radio = load_fault_profile("radio", seed=3)
+    assert radio.packet_loss == 0.05
+    assert len(radio.blackouts_s) == 3
+    assert all(0 < end - start <= 3.0 for start, end in radio.blackouts_s)
+    assert not radio.dropouts_s and radio.miss_probability is None and not any(radio.wind_ned_mps)
 
 
 def test_profile_file_and_mission_section(tmp_path):

@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(open_room, cluttered_room, corridor, yard), e.g. open_room:25,yard:25")
     parser.add_argument("--runs", type=int, default=10, help="number of runs (default 10)")
     parser.add_argument("--faults", default="default",
-                        help="fault profile: none, default, harsh, mission (the mission's faults: section) "
+                        help="fault profile: none, default, harsh, radio, mission (the mission's faults: section) "
                              "or a YAML file (default: default)")
     parser.add_argument("--jobs", type=int, default=1, help="runs in parallel, one process each (default 1)")
     parser.add_argument("--out", type=Path, help="output directory (default runs/campaign-NAME-TIME)")

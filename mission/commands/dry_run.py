@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--camera-size", default="320x240", help="simulated camera WIDTHxHEIGHT (default 320x240)")
     parser.add_argument("--faults", default="mission",
                         help="faults to inject: mission (its faults: section, if any; default), none, default, "
-                             "harsh or a YAML file (docs/FAULTS.md)")
+                             "harsh, radio or a YAML file (docs/FAULTS.md)")
     parser.add_argument("--quiet", action="store_true", help="no progress line")
     add_detector_arguments(parser, choose_detector=True)
 
