@@ -13,7 +13,7 @@ Modules, in the order data flows:
 - ``torch_backend``: the torch denoiser, saving, loading and ONNX export (training's side)
 - ``path_from_mask``: the trajectory probability → an ordered pixel path
 - ``project`` / ``floor_grid`` / ``depth_astar``: pixels ↔ floor, collision checks, A* on depth
-- ``astar``: 8-connected A* and taut shortcuts
+- ``grid_path``: 8-connected shortest paths (Dijkstra) and taut shortcuts
 - ``api``: ``Planner.plan(rgb, start_px, goal_px, depth_m=None, view=None) -> Plan``
 - ``evaluate``: metrics and baselines on the test split
 

@@ -40,7 +40,7 @@ from tqdm import tqdm
 
 from perception.camera import (CameraIntrinsics, CameraMount, CameraPose, camera_pose_from_vehicle,
                                ray_floor_intersection, world_to_pixel)
-from planner.astar import astar, path_length, shortcut
+from planner.grid_path import shortest_path, path_length, shortcut
 from planner.floor_grid import FloorGrid
 from planner.project import collides, floor_cells_in_view
 from planner.masks import MASK_SIZE_PX, mask_x0, resize_rgb
@@ -143,7 +143,7 @@ def try_sample(world, renderer, rng: np.random.Generator, config: DatasetConfig,
     if not (grid.inside(start_rc)[0] and grid.inside(goal_rc)[0]):
         return None
     allowed[tuple(start_rc)] = allowed[tuple(goal_rc)] = True
-    cells = astar(grid.occupied, tuple(start_rc), tuple(goal_rc), allowed=allowed)
+    cells = shortest_path(grid.occupied, tuple(start_rc), tuple(goal_rc), allowed=allowed)
     if cells is None:
         return None
     path_ne = _taut_path_ne(grid, allowed, cells, start_ned[:2], feet_ned[:2])

@@ -42,7 +42,7 @@ import numpy as np
 from scipy import ndimage
 
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
-from planner.astar import astar
+from planner.grid_path import shortest_path
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
 from planner.project import (FLOOR_TOLERANCE_M, depth_points_ned, floor_cells_in_view, pixels_to_floor_ned,
                              seen_cells)
@@ -249,7 +249,7 @@ def astar_on_grid_px(grid: FloorGrid, start_ne: np.ndarray, goal_ne: np.ndarray,
                      view: CameraView, floor_seen: np.ndarray | None = None) -> np.ndarray | None:
     """The cheapest A* floor path from start to goal on ``grid``, as pixels (N×2) of ``view``; None
     if unreachable. ``floor_seen`` (``DepthFloor.floor_seen``) adds the cost of unseen floor."""
-    cells = astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]), tuple(grid.cells_of(goal_ne)[0]),
+    cells = shortest_path(grid.occupied, tuple(grid.cells_of(start_ne)[0]), tuple(grid.cells_of(goal_ne)[0]),
                   extra_cost=path_cost_map(grid, floor_seen))
     if cells is None:
         return None

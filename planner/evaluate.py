@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from planner.api import DEFAULT_DDIM_STEPS, Planner
-from planner.astar import path_length
+from planner.grid_path import path_length
 from planner.dataset import camera_pose_of, load_split, occupancy_grid_of, planner_intrinsics
 from planner.depth_astar import CameraView, astar_on_depth_px
 from planner.masks import mask_x0

@@ -1,7 +1,7 @@
 """A route across a floor grid to a goal, or as near to it as the grid allows.
 
 The transit legs' planner: one Dijkstra from the start over the free cells (8-connected, no
-corner cutting, :func:`planner.astar.grid_graph`) under a cost map, then the goal is the
+corner cutting, :func:`planner.grid_path.grid_graph`) under a cost map, then the goal is the
 reachable free cell nearest the wanted point within ``goal_tolerance_m`` (a search corner inside
 a crate, a site beside a wall: the nearest place the vehicle can be). The cell path is pulled
 taut by line-of-sight shortcuts, so the vehicle flies straight lines between the corners.
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from planner.astar import grid_graph, shortcut
+from planner.grid_path import grid_graph, shortcut
 from planner.floor_grid import FloorGrid
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from planner.astar import astar, path_length, segment_is_free, shortcut
+from planner.grid_path import shortest_path, path_length, segment_is_free, shortcut
 from planner.masks import gaussian_blob, mask_x0, trajectory_mask, to_diffusion
 from planner.model import ConditionalUNet, UNetConfig, parameter_bytes
 from planner.path_from_mask import path_from_mask
@@ -38,12 +38,12 @@ def _brute_force_shortest(grid, start, goal):
     return dist[goal]
 
 
-def test_astar_is_optimal_on_random_small_grids():
+def test_shortest_path_is_optimal_on_random_small_grids():
     rng = np.random.default_rng(3)
     for _ in range(15):
         grid = rng.random((9, 11)) < 0.3
         grid[0, 0] = grid[8, 10] = False
-        cells = astar(grid, (0, 0), (8, 10))
+        cells = shortest_path(grid, (0, 0), (8, 10))
         best = _brute_force_shortest(grid, (0, 0), (8, 10))
         if cells is None:
             assert not np.isfinite(best)
@@ -53,32 +53,32 @@ def test_astar_is_optimal_on_random_small_grids():
         assert path_length(cells) == pytest.approx(best)
 
 
-def test_astar_goes_around_a_wall_and_refuses_blocked_goals():
+def test_shortest_path_goes_around_a_wall_and_refuses_blocked_goals():
     grid = np.zeros((10, 10), dtype=bool)
     grid[1:10, 5] = True
-    cells = astar(grid, (9, 0), (9, 9))
+    cells = shortest_path(grid, (9, 0), (9, 9))
     assert cells[0].tolist() == [9, 0] and cells[-1].tolist() == [9, 9]
     assert cells[:, 0].min() == 0  # over the top of the wall
-    assert astar(grid, (9, 0), (5, 5)) is None
+    assert shortest_path(grid, (9, 0), (5, 5)) is None
 
 
-def test_astar_with_a_cost_map_takes_the_cheapest_path_and_keeps_the_only_passage():
+def test_shortest_path_with_a_cost_map_takes_the_cheapest_path_and_keeps_the_only_passage():
     grid = np.zeros((11, 21), dtype=bool)
     costly = np.zeros(grid.shape)
     costly[3:8, 5:16] = 5.0  # a band across the straight line, with free floor round it
-    assert astar(grid, (5, 0), (5, 20))[:, 0].tolist() == [5] * 21  # no cost map: straight
-    around = astar(grid, (5, 0), (5, 20), extra_cost=costly)
+    assert shortest_path(grid, (5, 0), (5, 20))[:, 0].tolist() == [5] * 21  # no cost map: straight
+    around = shortest_path(grid, (5, 0), (5, 20), extra_cost=costly)
     assert not (costly[around[:, 0], around[:, 1]] > 0).any()  # round the band
     grid[:, 10] = True
     grid[5, 10] = False  # the only gap is inside the costly band: the path still takes it
-    through = astar(grid, (5, 0), (5, 20), extra_cost=costly)
+    through = shortest_path(grid, (5, 0), (5, 20), extra_cost=costly)
     assert through is not None and [5, 10] in through.tolist()
 
 
 def test_shortcut_makes_a_taut_path_that_stays_free():
     grid = np.zeros((30, 30), dtype=bool)
     grid[10:20, 12:15] = True
-    cells = astar(grid, (29, 0), (0, 20))
+    cells = shortest_path(grid, (29, 0), (0, 20))
     taut = shortcut(grid, cells)
     assert taut[0].tolist() == [29, 0] and taut[-1].tolist() == [0, 20]
     assert len(taut) < len(cells) / 4

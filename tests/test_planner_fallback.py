@@ -133,7 +133,7 @@ def test_planner_replans_round_a_person_but_keeps_a_plan_beside_an_obstacle():
 
 
 def test_fallback_keeps_off_the_edge_and_prefers_floor_the_depth_shows():
-    from planner.astar import astar
+    from planner.grid_path import shortest_path
     from planner.depth_astar import EDGE_MARGIN_M, astar_on_grid_px, path_cost_map
 
     start_ne = pixels_to_floor_ned(START_PX[None], INTRINSICS, POSE)[0, :2]
@@ -152,7 +152,7 @@ def test_fallback_keeps_off_the_edge_and_prefers_floor_the_depth_shows():
 
     cheapest_px = astar_on_grid_px(grid, start_ne, goal_ne, VIEW, seen)
     cheapest_ne = pixels_to_floor_ned(cheapest_px, INTRINSICS, POSE)[:, :2]
-    shortest_ne = grid.centres_of(astar(grid.occupied, tuple(grid.cells_of(start_ne)[0]),
+    shortest_ne = grid.centres_of(shortest_path(grid.occupied, tuple(grid.cells_of(start_ne)[0]),
                                         tuple(grid.cells_of(goal_ne)[0])))
     assert wall_gap_m(cheapest_ne) >= wall_gap_m(shortest_ne) + EDGE_MARGIN_M / 2
 

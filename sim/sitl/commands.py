@@ -39,8 +39,11 @@ class CommandHandler:
             mavlink.MAV_CMD_DO_SET_HOME: self._set_home,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_message_interval,
             mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
-            mavlink.MAV_CMD_GET_HOME_POSITION: lambda p: self._request_message([242.0]),
-            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda p: self._request_message([148.0]),
+            # the older requests, answered as MAV_CMD_REQUEST_MESSAGE for the message they stand for
+            mavlink.MAV_CMD_GET_HOME_POSITION:
+                lambda p: self._request_message([float(mavlink.MAVLINK_MSG_ID_HOME_POSITION)]),
+            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
+                lambda p: self._request_message([float(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)]),
             mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
         }
 

@@ -1,12 +1,12 @@
 """What the SITL does with each MAVLink message a client sends (all but COMMAND_* details).
 
-``InboundHandler.dispatch(msg)`` calls ``_on_<message type>``; messages without a handler are
-ignored, as ArduPilot ignores what it does not use. Commands go to :mod:`sim.sitl.commands`.
+``InboundHandler.dispatch(msg)`` looks the message's type up in ``InboundHandler.HANDLERS``;
+messages without a handler are ignored, as ArduPilot ignores what it does not use. Commands go to :mod:`sim.sitl.commands`.
 """
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -29,9 +29,9 @@ class InboundHandler:
         self._ap = autopilot
 
     def dispatch(self, msg: Any) -> None:
-        handler = getattr(self, "_on_" + msg.get_type().lower(), None)
+        handler = self.HANDLERS.get(msg.get_type())
         if handler is not None:
-            handler(msg)
+            handler(self, msg)
 
     @staticmethod
     def _for_us(msg: Any) -> bool:
@@ -167,3 +167,19 @@ class InboundHandler:
         if self._for_us(msg):   # no mission is held; answering keeps ground stations happy
             self._ap.send(self._ap.mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
                                                             getattr(msg, "mission_type", 0)))
+
+    # what each message type a client sends is handled by (the rest are ignored)
+    HANDLERS: dict[str, Callable[["InboundHandler", Any], None]] = {
+        "HEARTBEAT": _on_heartbeat,
+        "COMMAND_LONG": _on_command_long,
+        "COMMAND_INT": _on_command_int,
+        "SET_MODE": _on_set_mode,
+        "SET_POSITION_TARGET_LOCAL_NED": _on_set_position_target_local_ned,
+        "SET_POSITION_TARGET_GLOBAL_INT": _on_set_position_target_global_int,
+        "PARAM_REQUEST_LIST": _on_param_request_list,
+        "PARAM_REQUEST_READ": _on_param_request_read,
+        "PARAM_SET": _on_param_set,
+        "REQUEST_DATA_STREAM": _on_request_data_stream,
+        "TIMESYNC": _on_timesync,
+        "MISSION_REQUEST_LIST": _on_mission_request_list,
+    }

@@ -5,9 +5,10 @@ straight moves cost 1 and diagonal ones √2, and a diagonal move may not cut th
 occupied cell: the vehicle would clip it. An optional cost map (``extra_cost``) makes entering a
 cell cost ``step × (1 + extra_cost)``, so the path is the cheapest rather than the shortest.
 
-:func:`astar` returns the path A* would: an optimal one. It runs scipy's Dijkstra on the grid's
-graph, built with array operations: in compiled code the whole search costs less than A*'s
-heuristic saves in a Python loop (a 120×150 grid with a cost map: 8 ms against 62 ms).
+:func:`shortest_path` returns the path A* would, an optimal one (the fallback planner is named
+``astar`` for it), but it runs scipy's Dijkstra on the grid's graph, built with array
+operations: in compiled code the whole search costs less than A*'s heuristic saves in a Python
+loop (a 120×150 grid with a cost map: 8 ms against 62 ms).
 """
 from __future__ import annotations
 
@@ -42,7 +43,7 @@ def grid_graph(blocked: np.ndarray, step_factor: np.ndarray) -> csr_matrix:
                       shape=(rows * cols, rows * cols))
 
 
-def astar(occupied: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int],
+def shortest_path(occupied: np.ndarray, start_rc: tuple[int, int], goal_rc: tuple[int, int],
           allowed: np.ndarray | None = None, extra_cost: np.ndarray | None = None) -> np.ndarray | None:
     """An optimal 8-connected free path from ``start_rc`` to ``goal_rc`` (N×2 int rows/cols).
 
