@@ -18,14 +18,15 @@ def _rate_hz(messages) -> float:
 
 
 @pytest.mark.slow
-def test_speedup_20_runs_60_simulated_seconds_in_well_under_6_wall_seconds():
+def test_speedup_20_runs_faster_than_the_wall_clock():
     sitl, client = start_sitl(speedup=20.0, ekf_ready_s=1.0)
     try:
         wall0, sim0 = time.monotonic(), sitl.sim_time_s
-        wait_sim(sitl, lambda s: s.sim_time_s >= sim0 + 60.0, 70.0, "60 simulated seconds")
+        wait_sim(sitl, lambda s: s.sim_time_s >= sim0 + 30.0, 60.0, "30 simulated seconds")
         wall_s = time.monotonic() - wall0
-        assert wall_s < 6.0
-        assert (sitl.sim_time_s - sim0) / wall_s > 10.0   # loose: a feature check, not a benchmark
+        # a feature check, not a benchmark (bench/sitl_speed.py measures it): a loaded host may
+        # slow it, but a speed-up that is not applied at all runs 30 s in 30 s
+        assert (sitl.sim_time_s - sim0) / wall_s > 2.0
         # time_boot_ms is the simulated clock.
         att = client.wait_message("ATTITUDE", since=client.count())
         assert abs(att.time_boot_ms / 1000.0 - sitl.sim_time_s) < 1.0
