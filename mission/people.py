@@ -8,7 +8,9 @@ out again. :class:`PeopleMemory` keeps one place per person from the detections 
   one near none starts a new place, which counts once a second frame confirms it (one stray box
   is not a person);
 - a place the frame shows (inside the image, not hidden behind something nearer) with nobody
-  detected there is a miss; ``MISSES`` in a row and the person has gone;
+  detected there is a miss; ``MISSES`` in a row, over ``GONE_S`` at least, and the person has
+  gone (a detector that misses one frame in three must not make a person vanish: a count alone
+  is met within seconds at the camera's rate);
 - a place not seen for ``MEMORY_S`` is forgotten (they have walked off somewhere unseen).
 """
 from __future__ import annotations
@@ -20,7 +22,8 @@ import numpy as np
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
 
 FOLLOW_M = 0.8
-MISSES = 2
+MISSES = 5
+GONE_S = 2.0
 MEMORY_S = 60.0
 # Where a place is looked for in a frame: a standing body's middle and a lying one's, and how
 # much nearer than that a depth reading must be to hide it.
@@ -59,7 +62,8 @@ class PeopleMemory:
         for i, place in enumerate(self.places):
             if i not in matched and depth_m is not None and _in_view(place.ne, depth_m, intrinsics, pose):
                 place.misses += 1
-        self.places = [p for p in self.places if p.misses < MISSES and time_s - p.last_s <= MEMORY_S]
+        self.places = [p for p in self.places
+                       if not _gone(p, time_s) and time_s - p.last_s <= MEMORY_S]
 
     def recent_ne(self, now_s: float, within_s: float, min_hits: int = 2) -> list[np.ndarray]:
         """Where the people detected in the last ``within_s`` stand (their latest detections), each
@@ -69,6 +73,10 @@ class PeopleMemory:
     def people_ne(self, now_s: float) -> list[np.ndarray]:
         """Where the people remembered now stand (each seen in two frames at least)."""
         return [p.ne for p in self.places if p.hits >= 2 and now_s - p.last_s <= MEMORY_S]
+
+
+def _gone(place: Place, time_s: float) -> bool:
+    return place.misses >= MISSES and time_s - place.last_s >= GONE_S
 
 
 def _in_view(ne: np.ndarray, depth_m: np.ndarray, intrinsics: CameraIntrinsics, pose: CameraPose) -> bool:

@@ -361,13 +361,18 @@ class Navigator:
         if latest.time_s > self._guard_frame_s:     # the map changed: check the route ahead on it
             self._guard_frame_s = latest.time_s
             snapshot = self.ctx.obstacle_map.snapshot()
+            # Stop only for a route that runs into something (within the invariants' clearance):
+            # one that merely passes nearer than the wind's margin now asks for (the map filled in,
+            # the gusts grew) is planned again while flying. Stopping on the wind's margin held
+            # the vehicle in place, plan after plan, on a gusty day.
             hit_m = _route_clearance_ahead(snapshot, self._route_ned, position_ned, LOOKAHEAD_M + speed_mps,
-                                           self.guard_clearance_m + self.disturbance_m, self.drift_mps)
+                                           self.guard_clearance_m, self.drift_mps)
             if hit_m is not None:
                 return f"the route {hit_m:.1f} m ahead runs into something"
             # what the camera just showed closes in on the route further on: plan again now
             if self._job is None and _route_clearance_ahead(snapshot, self._route_ned, position_ned, REPLAN_AHEAD_M,
-                                                            self.clearance_m, self.drift_mps) is not None:
+                                                            self.clearance_m + self.disturbance_m,
+                                                            self.drift_mps) is not None:
                 self._planned_s = -math.inf
         return None
 
