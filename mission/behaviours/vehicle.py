@@ -19,6 +19,10 @@ ALTITUDE_TOLERANCE_M = 0.1
 LAND_MARGIN_M = 0.1
 LAND_SEARCH_M = 2.0
 LAND_MOVE_MIN_M = 0.1
+# The move ends once over the spot, or after the time it takes at the mission's speed and this
+# much more: wind holds a vehicle off a point by more than LAND_MOVE_MIN_M, and a move that waits
+# for it to settle there hovers on until the battery runs out.
+LAND_MOVE_SPARE_S = 10.0
 # Modes in which the autopilot brings the vehicle home or down by itself.
 AUTOPILOT_ENDINGS = ("SMART_RTL", "RTL", "LAND")
 # Temporary refusals and unanswered commands are tried again for this long (vehicle seconds).
@@ -257,6 +261,7 @@ class EndFlight(MissionBehaviour):
         self.start_s = self.now_s()
         self.on_ground = not self.read(bb.ARMED, False)
         self.spot_ned: np.ndarray | None = None
+        self.spot_deadline_s = 0.0
         if not self.on_ground:
             self.ctx.stop_flying()
             if self.mode == "LAND":
@@ -276,6 +281,8 @@ class EndFlight(MissionBehaviour):
         if not clear_line(snapshot, position_ned[:2], spot_ne, radius_m):
             return None
         self.ctx.record(event="landing spot", moved_m=round(float(np.linalg.norm(spot_ne - position_ned[:2])), 2))
+        moved_m = float(np.linalg.norm(spot_ne - position_ned[:2]))
+        self.spot_deadline_s = self.now_s() + moved_m / self.ctx.mission.vehicle.speed_mps + LAND_MOVE_SPARE_S
         return np.array([spot_ne[0], spot_ne[1], position_ned[2]])
 
     def update(self) -> Status:
@@ -285,7 +292,9 @@ class EndFlight(MissionBehaviour):
         if self.spot_ned is not None and self.read(bb.LINK_OK, True):
             position_ned = self.position_ned()
             speed_mps = float(np.linalg.norm(np.asarray(self.read(bb.VELOCITY_NED, [0.0, 0.0, 0.0]))[:2]))
-            if float(np.linalg.norm(position_ned[:2] - self.spot_ned[:2])) > LAND_MOVE_MIN_M or speed_mps > 0.1:
+            moving = (float(np.linalg.norm(position_ned[:2] - self.spot_ned[:2])) > LAND_MOVE_MIN_M
+                      or speed_mps > 0.1)
+            if moving and self.now_s() < self.spot_deadline_s:
                 self.ctx.link.send_position_target_ned(self.spot_ned)
                 self.feedback_message = "moving over clear floor to land"
                 return Status.RUNNING

@@ -2,7 +2,8 @@
 
 The vehicle is a point in local NED with a jerk-limited acceleration: the position loop is
 ArduPilot's square-root controller (``PSC_POSXY_P``, braking at ``WPNAV_ACCEL``), the velocity
-loop a proportional one (``PSC_VELXY_P``), acceleration is capped by the navigation limits and
+loop a proportional-integral one (``PSC_VELXY_P``, ``PSC_VELXY_I`` up to ``PSC_VELXY_IMAX``: the
+integrator is what holds ArduCopter on its point in a steady wind), acceleration is capped by the navigation limits and
 its change by ``PSC_JERK_XY``. Roll and pitch follow from the acceleration the thrust must
 produce. Plain floats, not numpy: one step is a few microseconds, so hundreds of steps per
 simulated second stay cheap even at a large speedup.
@@ -15,7 +16,8 @@ from dataclasses import dataclass
 GRAVITY_MPS2 = 9.80665
 # Drag of the airframe, 1/s: wind of w m/s pushes the vehicle with DRAG_PER_S * w m/s^2.
 DRAG_PER_S = 0.3
-YAW_SLEW_RADPS = math.radians(60.0)   # ATC_SLEW_YAW default (6000 cdeg/s)
+YAW_SLEW_RADPS = math.radians(60.0)
+INTEGRATE_BELOW_MPS = 0.2   # the velocity integrator runs while the wanted speed is under this   # ATC_SLEW_YAW default (6000 cdeg/s)
 
 
 def sqrt_controller(error: float, p_gain: float, accel_max: float) -> float:
@@ -59,6 +61,8 @@ class Setpoint:
 class Gains:
     pos_xy_p: float = 1.0
     vel_xy_p: float = 2.0
+    vel_xy_i: float = 1.0
+    vel_xy_imax_mps2: float = 10.0
     pos_z_p: float = 1.0
     vel_z_p: float = 5.0
     jerk_xy_mps3: float = 5.0
@@ -73,6 +77,7 @@ class PointMass:
         self.n, self.e, self.d = north_m, east_m, down_m
         self.vn = self.ve = self.vd = 0.0
         self.an = self.ae = self.ad = 0.0   # acceleration the thrust produces (gravity removed)
+        self.i_n = self.i_e = 0.0           # the velocity loop's integrator, m/s^2
         self.yaw = yaw_rad
         self.yaw_rate = 0.0
         self.on_ground = down_m >= 0.0
@@ -117,8 +122,22 @@ class PointMass:
         if want_speed > sp.speed_xy_mps > 0.0:
             want_n *= sp.speed_xy_mps / want_speed
             want_e *= sp.speed_xy_mps / want_speed
-        acc_n = (want_n - self.vn) * gains.vel_xy_p
-        acc_e = (want_e - self.ve) * gains.vel_xy_p
+        err_vn, err_ve = want_n - self.vn, want_e - self.ve
+        if self.on_ground:
+            self.i_n = self.i_e = 0.0       # ArduPilot resets it on the ground: nothing to hold against
+        elif want_speed < INTEGRATE_BELOW_MPS:
+            # Integrating while holding a point (or nearly) only: ArduPilot shapes its velocity
+            # target so the error stays small while it speeds up; this bare PI, integrating a
+            # speed step, would overshoot the speed limit. Moving, it keeps what it holds, so
+            # the wind it learnt to hold against is still countered on the way.
+            self.i_n += err_vn * gains.vel_xy_i * dt
+            self.i_e += err_ve * gains.vel_xy_i * dt
+            held = math.hypot(self.i_n, self.i_e)
+            if held > gains.vel_xy_imax_mps2:
+                self.i_n *= gains.vel_xy_imax_mps2 / held
+                self.i_e *= gains.vel_xy_imax_mps2 / held
+        acc_n = err_vn * gains.vel_xy_p + self.i_n
+        acc_e = err_ve * gains.vel_xy_p + self.i_e
         acc_max = min(sp.accel_xy_mps2, GRAVITY_MPS2 * math.tan(gains.angle_max_rad))
         acc = math.hypot(acc_n, acc_e)
         if acc > acc_max:

@@ -58,6 +58,8 @@ PARAM_TABLE: tuple[tuple[str, float, int], ...] = (
     ("PSC_JERK_XY", 5, REAL32),
     ("PSC_POSXY_P", 1, REAL32),
     ("PSC_POSZ_P", 1, REAL32),
+    ("PSC_VELXY_I", 1, REAL32),
+    ("PSC_VELXY_IMAX", 1000, REAL32),
     ("PSC_VELXY_P", 2, REAL32),
     ("PSC_VELZ_P", 5, REAL32),
     ("RTL_ALT", 1500, INT32),

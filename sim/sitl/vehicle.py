@@ -201,7 +201,8 @@ class Vehicle:
 
     def _gains(self) -> Gains:
         p = self.params
-        return Gains(pos_xy_p=p["PSC_POSXY_P"], vel_xy_p=p["PSC_VELXY_P"], pos_z_p=p["PSC_POSZ_P"],
+        return Gains(pos_xy_p=p["PSC_POSXY_P"], vel_xy_p=p["PSC_VELXY_P"],
+                     vel_xy_i=p["PSC_VELXY_I"], vel_xy_imax_mps2=p["PSC_VELXY_IMAX"] / 100.0, pos_z_p=p["PSC_POSZ_P"],
                      vel_z_p=p["PSC_VELZ_P"], jerk_xy_mps3=p["PSC_JERK_XY"],
                      angle_max_rad=math.radians(p["ANGLE_MAX"] / 100.0))
 
