@@ -41,9 +41,10 @@ OUT_OF_TIME = "out of time"
 COLLISION = "collision"
 NO_WAY = "no way through"      # the obstacles the camera showed left no route
 BACKED_OFF = "backed off the stand-off"   # an approach found itself inside it, backed off and failed
+WRONG_TARGET = "wrong target"  # an approach ended far from the true person: it closed in on something else
 CRASH = "software error"
 CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_REJECTED, LOW_BATTERY,
-          GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, BACKED_OFF, COLLISION, CRASH)
+          GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, BACKED_OFF, WRONG_TARGET, COLLISION, CRASH)
 KEEP_LOGS = ("all", "failed", "none")
 # What a run's bulky logs are: kept only where someone will read them.
 BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
@@ -110,6 +111,8 @@ def classify(summary: dict) -> str | None:
         return None
     if outcome == "crashed":
         return COLLISION
+    if outcome == "missed":
+        return WRONG_TARGET
     reason = (summary.get("reason") or "").lower()
     if outcome == "link lost" or re.search(r"\blink\b|(\b|_)ack\b|timed out waiting", reason):
         return COMMUNICATION_DROPOUT

@@ -49,6 +49,7 @@ OUTCOME_LINK_LOST = "link lost"
 TRANSIT_EVENTS = ("guard", "look", "blocked", "via skipped", "corner skipped", "link quiet", "link back", "retry",
                   "inside standoff", "backed off", "landing spot")
 OUTCOME_CRASHED = "crashed"          # the vehicle's body touched something (a simulator's truth)
+OUTCOME_MISSED = "missed"            # an approach ended far from the true person (a simulator's truth)
 
 
 class Executive:
@@ -60,6 +61,7 @@ class Executive:
         self.log_dir = Path(log_dir)
         self.perception = perception
         self.ground_truth = ground_truth
+        self._scored_events = 0           # ctx.events already handed to the ground truth
         self.max_duration_s = max_duration_s
         self.progress = progress
         self._interrupted = threading.Event()
@@ -122,6 +124,7 @@ class Executive:
                 previous_board = board
                 if self.ground_truth is not None:
                     self.ground_truth.observe(now_s)
+                    self._score_approach_ends(now_s)
                 if self.progress is not None and tick % 10 == 0:
                     self.progress(self._progress_line(now_s - start_s, writer))
                 tick += 1
@@ -277,10 +280,25 @@ class Executive:
         }
         if self.ground_truth is not None:
             summary.update(self.ground_truth.summary())
+            missed = self.ground_truth.missed()
             if summary["contact"] is not None:   # a touch is a crash, whatever the steps said
                 summary["outcome"] = OUTCOME_CRASHED
                 summary["reason"] = f"crashed: hit {summary['contact']['what']}"
+            elif missed is not None and summary["outcome"] != OUTCOME_INTERRUPTED:
+                summary["outcome"] = OUTCOME_MISSED
+                summary["reason"] = (f"missed: {missed['step']} ended {missed['true_distance_m']:.2f} m from the "
+                                     f"true {missed['role']}")
         return summary
+
+    def _score_approach_ends(self, now_s: float) -> None:
+        """Hand each approach that has just succeeded to the ground truth, to score where it ended."""
+        assert self.ground_truth is not None
+        events = self.ctx.events
+        for event in events[self._scored_events:]:
+            if event["event"] == "step" and event["kind"] == "approach" and event["result"] == "succeeded":
+                step = self.ctx.mission.steps[event["step"]]
+                self.ground_truth.approach_ended(event["name"], step.target, step.standoff_m, now_s)
+        self._scored_events = len(events)
 
     def _vehicle_at_end(self) -> dict:
         """What the autopilot last reported: the mode it was left in, armed, where."""

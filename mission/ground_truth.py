@@ -2,8 +2,13 @@
 person and to any obstacle, and what the vehicle's body touched.
 
 The executive calls :meth:`GroundTruth.observe` once a tick; the summary carries the result
-(``closest_horizontal_approach_m``, ``closest_obstacle``, ``contact``), and the invariants
-(:mod:`mission.invariants`) and ``inspect`` read it from there.
+(``closest_horizontal_approach_m``, ``closest_obstacle``, ``contact``, ``approach_ends``), and
+the invariants (:mod:`mission.invariants`) and ``inspect`` read it from there.
+
+An approach that succeeds by its own measure may still have closed in on the wrong thing (a
+cluster of false detections on a wall, a stranger): :meth:`GroundTruth.approach_ended` scores
+where it ended against the true person, and a flight whose approach ended more than
+``MISSED_BEYOND_M`` outside the stand-off from them delivered to no one.
 """
 from __future__ import annotations
 
@@ -18,6 +23,9 @@ from mission.geometry import horizontal_distance_m
 # Above the floor by this much the vehicle is airborne: obstacles count from then on (sitting
 # at home beside a wall is not an approach to it).
 AIRBORNE_M = 0.3
+# An approach ending this much beyond its stand-off from the true person missed them (the
+# estimate's ordinary error and the stand-off's band are a few tenths of a metre).
+MISSED_BEYOND_M = 1.0
 
 
 @dataclass
@@ -38,6 +46,7 @@ class GroundTruth:
     closest_m: dict[str, float] = field(default_factory=dict)
     closest_at: dict[str, dict] = field(default_factory=dict)     # name -> when and where the closest was
     closest_obstacle: dict | None = None
+    approach_ends: list[dict] = field(default_factory=list)
 
     def observe(self, t_s: float) -> None:
         vehicle_ned = np.asarray(self.vehicle_ned(), dtype=float)
@@ -55,6 +64,20 @@ class GroundTruth:
                                      "time_s": round(float(t_s), 2),
                                      "position_ned": [round(float(v), 2) for v in vehicle_ned]}
 
+    def approach_ended(self, step_name: str, role: str, standoff_m: float, t_s: float) -> None:
+        """Score a succeeded approach to ``role`` (a person's name in the world) as it ends."""
+        person_ned = self.people_ned(t_s).get(role)
+        if person_ned is None:
+            return      # the world names nobody so: nothing to score against
+        distance_m = horizontal_distance_m(np.asarray(self.vehicle_ned(), dtype=float), person_ned)
+        self.approach_ends.append({"step": step_name, "role": role, "time_s": round(float(t_s), 2),
+                                   "true_distance_m": round(float(distance_m), 2),
+                                   "missed": bool(distance_m > standoff_m + MISSED_BEYOND_M)})
+
+    def missed(self) -> dict | None:
+        """The first approach that ended far from its true person, if any."""
+        return next((end for end in self.approach_ends if end["missed"]), None)
+
     def summary(self) -> dict:
         """The figures for ``summary.json``."""
         contact = self.contact()
@@ -65,5 +88,6 @@ class GroundTruth:
             "contact": None if contact is None else {
                 "time_s": round(float(contact.time_s), 2), "what": contact.what,
                 "position_ned": [round(float(v), 2) for v in contact.position_ned]},
+            "approach_ends": list(self.approach_ends),
             "ground_truth": self.source,
         }

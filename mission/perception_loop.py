@@ -34,6 +34,7 @@ FRAME_RATE_HZ = 2.0
 TRACKING_TIMEOUT_S = 1.5
 # A new track is only "tracking" after this many frames agree: one stray box is not a person.
 CONFIRM_FRAMES = 3
+CONFIRM_GATE_M = 0.6         # each confirming detection this near the track (a walker moves 0.3 m a frame)
 # While the person is hidden the filter's uncertainty grows; allow it to grow this far before
 # the track counts as lost, so the coast time (not the covariance) bounds the coast.
 COAST_MAX_STD_M = 5.0
@@ -162,10 +163,14 @@ class PerceptionLoop:
             if live:  # a lost track keeps its last estimate: extrapolating it on would only run away
                 tracker.predict(frame.time_s)
             return
-        if live and estimate.selected_by != "track" and self.confirmations.get(role, 0) < CONFIRM_FRAMES:
+        unconfirmed = live and self.confirmations.get(role, 0) < CONFIRM_FRAMES
+        if unconfirmed and (estimate.selected_by != "track"
+                            or float(np.linalg.norm(estimate.goal_ne - np.asarray(track_ne))) > CONFIRM_GATE_M):
             # Nobody near the unconfirmed track: what started it did not come back. Start again
             # on this detection, so that scattered boxes (false positives anywhere near the site)
-            # never confirm one another into a target.
+            # never confirm one another into a target. The gate to confirm is tighter than the
+            # one to follow: false boxes on a wall a metre ahead all land within the follow gate
+            # of one another, a person's own detections within a few tenths of a metre.
             tracker = self.trackers[role] = GoalTracker(self.tracker_config)
         result = tracker.update(estimate.goal_ne, frame.time_s)
         if result == "started":
