@@ -1,5 +1,9 @@
 """Which detected person is the goal, and where that goal is in the world.
 
+A box whose depth shows nothing above the floor is dropped: no one, standing or lying, leaves
+bare floor in their box (a detector's false box on the floor is common, and a run of them in
+front of the camera would otherwise confirm one another into a person).
+
 For each person box the goal pixel is the box centre. Its position comes from the depth image
 (the median of the valid depths over the box's central region, robust to background pixels
 and holes) or, where depth is missing, from where the ray through the box's bottom centre (the
@@ -27,6 +31,10 @@ LYING_TOP_M = 0.55
 LYING_FLOOR_M = 0.05        # nearer the floor than this is the floor (and its noise)
 LYING_SAMPLES = 24          # points along the box's shorter side
 LYING_MIN_POINTS = 12
+# A box's central region shows a person when this share of its points stands this high off the
+# floor (a lying body is 0.2-0.3 m thick; floor noise stays under a few centimetres).
+OFF_FLOOR_M = 0.1
+OFF_FLOOR_FRACTION = 0.2
 SelectedBy = Literal["track", "site", "confidence"]
 
 
@@ -72,15 +80,21 @@ class GoalEstimate:
         return self.goal_ned[:2].copy()
 
 
-def box_depth_m(detection: Detection, depth_m: np.ndarray, config: GoalConfig = GoalConfig()) -> float | None:
-    """The median valid depth over the central region of the box, or None where too few are valid."""
+def _central_region(detection: Detection, shape: tuple[int, ...], config: GoalConfig) -> tuple[int, int, int, int]:
+    """The pixel bounds (u0, u1, v0, v1) of the box's central ``depth_region_fraction``."""
     x1, y1, x2, y2 = detection.box_xyxy_px
     (cu, cv), (w, h) = detection.centre_px, detection.size_px
     half_w = max(w * config.depth_region_fraction / 2, 0.5)
     half_h = max(h * config.depth_region_fraction / 2, 0.5)
-    height, width = depth_m.shape
+    height, width = shape
     u0, u1 = int(np.floor(max(cu - half_w, x1, 0))), int(np.ceil(min(cu + half_w, x2, width)))
     v0, v1 = int(np.floor(max(cv - half_h, y1, 0))), int(np.ceil(min(cv + half_h, y2, height)))
+    return u0, u1, v0, v1
+
+
+def box_depth_m(detection: Detection, depth_m: np.ndarray, config: GoalConfig = GoalConfig()) -> float | None:
+    """The median valid depth over the central region of the box, or None where too few are valid."""
+    u0, u1, v0, v1 = _central_region(detection, depth_m.shape, config)
     region = depth_m[v0:v1, u0:u1]
     if region.size == 0:
         return None
@@ -100,6 +114,8 @@ def estimate_goal(detection: Detection, depth_m: np.ndarray | None, intrinsics: 
         if depth_m.shape != (intrinsics.height, intrinsics.width):
             raise ValueError(f"depth image is {depth_m.shape[1]}×{depth_m.shape[0]}, "
                              f"the camera {intrinsics.width}×{intrinsics.height}")
+        if not stands_off_floor(detection, depth_m, intrinsics, pose, config):
+            return None     # nothing there but floor: a false box, not a person
         depth = box_depth_m(detection, depth_m, config)
         if depth is not None:
             surface_ned = pixel_to_world(goal_px[None, :], depth, intrinsics, pose)[0]
@@ -148,15 +164,26 @@ def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, i
     return None
 
 
-def lying_body_centre_ned(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
-                          pose: CameraPose, config: GoalConfig = GoalConfig()) -> np.ndarray | None:
-    """Where a body lying on the floor is centred, or None for one that is not lying.
+def stands_off_floor(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+                     pose: CameraPose, config: GoalConfig = GoalConfig()) -> bool:
+    """Whether the depths over the box's central region show something above the floor (False:
+    a box on bare floor, which no one, standing or lying, fills). Too few valid depths: True."""
+    u0, u1, v0, v1 = _central_region(detection, depth_m.shape, config)
+    vv, uu = np.mgrid[v0:v1, u0:u1]
+    depth = depth_m[vv, uu].astype(float)
+    lo, hi = config.depth_range_m
+    valid = np.isfinite(depth) & (depth > lo) & (depth < hi)
+    if not valid.any() or valid.sum() < config.min_valid_depth_fraction * valid.size:
+        return True
+    points_ned = pixel_to_world(np.column_stack([uu[valid] + 0.5, vv[valid] + 0.5]), depth[valid], intrinsics, pose)
+    above = config.floor_down_m - points_ned[:, 2] > OFF_FLOOR_M
+    return float(np.mean(above)) >= OFF_FLOOR_FRACTION
 
-    The box centre's depth lands on the part of a lying body nearest the middle of the image,
-    which perspective pulls towards the camera: seen along its length from two metres, a third
-    of a metre short of the hips. So where the depth inside the box shows a body no higher than
-    ``LYING_TOP_M`` over the floor, the goal is the middle of the floor extent those points cover.
-    """
+
+def _box_points_ned(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+                    pose: CameraPose, config: GoalConfig) -> np.ndarray | None:
+    """World points of the valid depths on a grid over the box (``LYING_SAMPLES`` along its
+    shorter side), or None where fewer than ``LYING_MIN_POINTS`` are valid."""
     x1, y1, x2, y2 = (float(v) for v in detection.box_xyxy_px)
     height, width = depth_m.shape
     u0, u1 = int(max(np.floor(x1), 0)), int(min(np.ceil(x2), width))
@@ -168,7 +195,21 @@ def lying_body_centre_ned(detection: Detection, depth_m: np.ndarray, intrinsics:
     valid = np.isfinite(depth) & (depth > lo) & (depth < hi)
     if valid.sum() < LYING_MIN_POINTS:
         return None
-    points_ned = pixel_to_world(np.column_stack([uu[valid] + 0.5, vv[valid] + 0.5]), depth[valid], intrinsics, pose)
+    return pixel_to_world(np.column_stack([uu[valid] + 0.5, vv[valid] + 0.5]), depth[valid], intrinsics, pose)
+
+
+def lying_body_centre_ned(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,
+                          pose: CameraPose, config: GoalConfig = GoalConfig()) -> np.ndarray | None:
+    """Where a body lying on the floor is centred, or None for one that is not lying.
+
+    The box centre's depth lands on the part of a lying body nearest the middle of the image,
+    which perspective pulls towards the camera: seen along its length from two metres, a third
+    of a metre short of the hips. So where the depth inside the box shows a body no higher than
+    ``LYING_TOP_M`` over the floor, the goal is the middle of the floor extent those points cover.
+    """
+    points_ned = _box_points_ned(detection, depth_m, intrinsics, pose, config)
+    if points_ned is None:
+        return None
     height_m = config.floor_down_m - points_ned[:, 2]
     body = points_ned[height_m > LYING_FLOOR_M]
     if len(body) < LYING_MIN_POINTS or np.percentile(config.floor_down_m - body[:, 2], 90) > LYING_TOP_M:

@@ -6,14 +6,15 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from mission.perception_loop import CONFIRM_FRAMES, Capture, PerceptionLoop
+from mission.perception_loop import CONFIRM_FRAMES, CONFIRM_GATE_M, Capture, PerceptionLoop
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
 from perception.detectors.base import Detection
 from perception.target import estimate_goal
 
 INTRINSICS = CameraIntrinsics.d455()
 TELEMETRY = SimpleNamespace(position_ned=np.array([0.0, 0.0, -1.5]), roll_rad=0.0, pitch_rad=0.0, yaw_rad=0.0)
-DEPTH_M = np.full((INTRINSICS.height, INTRINSICS.width), 4.0, dtype=np.float32)
+# a wall 2.5 m ahead (z-depth): the boxes show it standing off the floor, as a person would
+DEPTH_M = np.full((INTRINSICS.height, INTRINSICS.width), 2.5, dtype=np.float32)
 LEFT_BOX = np.array([150.0, 180.0, 210.0, 330.0])
 RIGHT_BOX = np.array([430.0, 180.0, 490.0, 330.0])
 
@@ -82,3 +83,11 @@ def test_a_lost_track_keeps_its_last_estimate():
     lost = [t for t in targets if t["state"] == "lost"]
     assert len(lost) >= 2
     assert all(t["goal_ned"] == lost[0]["goal_ned"] for t in lost)
+
+
+def test_boxes_that_follow_one_another_loosely_never_confirm_a_target():
+    # Each box lands within the tracker's follow gate of the last but farther than the
+    # confirmation gate: scattered false boxes, not one person.
+    hop = [np.array([100.0 + 100 * k, 180.0, 160.0 + 100 * k, 330.0]) for k in range(5)]
+    assert all(np.linalg.norm(_goal_ne(a) - _goal_ne(b)) > CONFIRM_GATE_M for a, b in zip(hop, hop[1:]))
+    assert "tracking" not in _states(hop)

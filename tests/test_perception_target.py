@@ -132,3 +132,14 @@ def test_nobody_near_the_track_or_site_is_no_target():
 def test_depth_image_of_another_size_is_refused():
     with pytest.raises(ValueError, match="depth image is 320×240"):
         estimate_goal(DETECTIONS[0], np.ones((240, 320), np.float32), INTRINSICS, POSE, CONFIG)
+
+
+def test_a_box_on_bare_floor_is_no_one():
+    # A detector's false box low in the frame, where the depth shows only floor: no goal. The
+    # same box over a person gives one.
+    floor_only, _ = _render([])
+    box = Detection(np.array([280.0, 330.0, 330.0, 440.0]), 0.5)
+    assert estimate_goal(box, floor_only, INTRINSICS, POSE, CONFIG) is None
+    # without depth there is no telling: the floor under the box's bottom edge places it
+    assert estimate_goal(box, None, INTRINSICS, POSE, CONFIG) is not None
+    assert estimate_goal(DETECTIONS[0], DEPTH, INTRINSICS, POSE, CONFIG).method == "depth"
