@@ -29,7 +29,7 @@ VEHICLE_KEYS = (TIME_S, POSITION_NED, VELOCITY_NED, YAW_RAD, BATTERY_PCT, MODE, 
 DETECTIONS = "/perception/detections"      # people detected in the latest frame (above the confidence)
 
 # Written by behaviours.
-LOOK_FOR = "/perception/look_for"          # {"role": str, "near_ne": [n, e]} or None
+LOOK_FOR = "/perception/look_for"          # {"role": str, "near_ne": [n, e], "radius_m": r} or None
 SAFETY_TRIPPED = "/safety/tripped"         # None, or why a guard preempted the mission
 GRIPPER_HOLDING = "/gripper/holding"       # bool
 STEP = "/mission/step"                     # the step now running, "3 find doctor near hospital"

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 from concurrent.futures import Future, ThreadPoolExecutor, wait
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable
 
 import numpy as np
@@ -157,8 +157,11 @@ class PerceptionLoop:
         live = tracker.state_at(frame.time_s) != "lost"
         track_ne = tracker.position_ne if live else None
         near_ned = np.array([*look_for["near_ne"], 0.0])
+        config = self.goal_config
+        if look_for.get("radius_m") is not None:     # widened for the estimate's drift (LookFor)
+            config = replace(config, site_radius_m=float(look_for["radius_m"]))
         estimate = select_target(detections, frame.depth_m, self.intrinsics, frame.pose,
-                                 expected_ned=near_ned, track_ne=track_ne, config=self.goal_config)
+                                 expected_ned=near_ned, track_ne=track_ne, config=config)
         if estimate is None:
             if live:  # a lost track keeps its last estimate: extrapolating it on would only run away
                 tracker.predict(frame.time_s)

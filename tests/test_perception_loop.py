@@ -35,14 +35,16 @@ def _goal_ne(box: np.ndarray) -> np.ndarray:
     return estimate_goal(Detection(box, 0.45), DEPTH_M, INTRINSICS, pose).goal_ne
 
 
-def _targets(boxes: list[np.ndarray | None]) -> list[dict]:
+def _targets(boxes: list[np.ndarray | None], site_ne: np.ndarray | None = None,
+             radius_m: float | None = None) -> list[dict]:
     """The target after each frame, one frame showing each box in turn."""
     def capture(pose, t_s) -> Capture:
         return Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
 
     loop = PerceptionLoop(capture, ScriptedDetector(boxes), INTRINSICS, confidence_min=0.3)
-    site_ne = (_goal_ne(LEFT_BOX) + _goal_ne(RIGHT_BOX)) / 2.0
-    look_for = {"role": "victim", "near_ne": site_ne.tolist()}
+    if site_ne is None:
+        site_ne = (_goal_ne(LEFT_BOX) + _goal_ne(RIGHT_BOX)) / 2.0
+    look_for = {"role": "victim", "near_ne": site_ne.tolist(), "radius_m": radius_m}
     targets = []
     try:
         for frame in range(len(boxes) + 1):
@@ -91,3 +93,13 @@ def test_boxes_that_follow_one_another_loosely_never_confirm_a_target():
     hop = [np.array([100.0 + 100 * k, 180.0, 160.0 + 100 * k, 330.0]) for k in range(5)]
     assert all(np.linalg.norm(_goal_ne(a) - _goal_ne(b)) > CONFIRM_GATE_M for a, b in zip(hop, hop[1:]))
     assert "tracking" not in _states(hop)
+
+
+def test_a_person_beyond_the_match_radius_is_found_once_the_drift_widens_it():
+    # The person stands 6 m from the site, beyond the default 4 m: a stranger, until the
+    # estimate's drift (LookFor's radius_m) says the site may be that far off.
+    person_ne = _goal_ne(LEFT_BOX)
+    site_ne = person_ne + np.array([0.0, 6.0])
+    boxes = [LEFT_BOX] * (CONFIRM_FRAMES + 1)
+    assert "tracking" not in [t["state"] for t in _targets(boxes, site_ne)]
+    assert [t["state"] for t in _targets(boxes, site_ne, radius_m=7.0)][CONFIRM_FRAMES - 1] == "tracking"

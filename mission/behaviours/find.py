@@ -27,17 +27,26 @@ COAST_MARGIN_M = 0.5
 SEARCH_SPREAD_CAP_M = 1.0
 COAST_TOLERANCE_M = 1.0
 SEARCH_TOLERANCE_M = 0.8
+MAX_WIDENING_M = 5.0         # the most the drift widens where a person is looked for
 
 
 class LookFor(MissionBehaviour):
-    """Tell the perception whom to look for and where they are expected."""
+    """Tell the perception whom to look for, where they are expected and how far from there.
+
+    The site is a place in the world; the vehicle knows where it is only as well as its estimate,
+    which drifts (``vehicle.estimate_drift_mps``). After t seconds the site, as the vehicle sees
+    it, may lie that rate × t away from where the person really is, so the person is looked for
+    within the perception's ``match_radius_m`` widened by that much (at most ``MAX_WIDENING_M``).
+    """
 
     def __init__(self, ctx: MissionContext, role: str, near: str, near_ne: tuple[float, float]) -> None:
         super().__init__(f"Look for {role} near {near}", ctx, writes=(bb.LOOK_FOR,))
         self.look_for = {"role": role, "near_ne": [float(near_ne[0]), float(near_ne[1])]}
 
     def update(self) -> Status:
-        self.board.set(bb.LOOK_FOR, dict(self.look_for))
+        mission = self.ctx.mission
+        widening_m = min(MAX_WIDENING_M, mission.vehicle.estimate_drift_mps * self.now_s())
+        self.board.set(bb.LOOK_FOR, {**self.look_for, "radius_m": round(mission.perception.match_radius_m + widening_m, 1)})
         return Status.SUCCESS
 
 
