@@ -39,7 +39,10 @@ log = logging.getLogger(__name__)
 _FORCE_DISARM_MAGIC = 21196          # ArduPilot's param2 for "disarm even when flying"
 _PARAM_ID_MAX_LEN = 16
 _READER_IDLE_S = 0.05
-_HEARTBEAT_PERIOD_S = 1.0
+# Twice the MAVLink nominal 1 Hz: the autopilot's GCS failsafe (FS_GCS_TIMEOUT, 5 s on
+# ArduCopter) counts heartbeats only, and on a lossy radio a 3 s blackout with a lost heartbeat
+# or two either side of it would reach it at 1 Hz.
+HEARTBEAT_PERIOD_S = 0.5
 # How long a refused take-off retry waits for the climb of an earlier attempt (ArduCopter
 # spools up for about 3.5 s before it leaves the ground).
 TAKEOFF_CLIMB_CONFIRM_S = 5.0
@@ -404,7 +407,7 @@ class VehicleLink:
         while not self._stop.is_set():
             self.send_heartbeat()
             # 1 Hz of vehicle time: a SITL at 10x must see the heartbeats its GCS failsafe expects.
-            self._stop.wait(_HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
+            self._stop.wait(HEARTBEAT_PERIOD_S / self._cache.snapshot().vehicle_clock_rate)
 
     def _read_loop(self) -> None:
         failing = False

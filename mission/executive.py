@@ -26,6 +26,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
+from flight.link import HEARTBEAT_PERIOD_S
 from mission import blackboard as bb
 from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
@@ -40,7 +41,6 @@ TICK_PERIOD_S = 0.1
 # Wall seconds to wait for the telemetry the SITL sent before ticking without it (loopback:
 # only a link that is going down makes this run out).
 LOCKSTEP_TELEMETRY_WAIT_S = 5.0
-HEARTBEAT_PERIOD_S = 1.0
 
 OUTCOME_SUCCEEDED = "succeeded"
 OUTCOME_ABORTED = "aborted"          # a guard or a failed step sent the vehicle to the safe state
@@ -174,7 +174,7 @@ class Executive:
             except Exception as error:  # noqa: BLE001 - as the streaming thread: the link may come back
                 log.warning("setpoint not sent: %s", error)
         if next_tick_s - self._heartbeat_s >= HEARTBEAT_PERIOD_S - 1e-6:
-            # 1 Hz of simulated time, from the tick: the GCS failsafe hears it however busy the host
+            # on simulated time, from the tick: the GCS failsafe hears it however busy the host
             ctx.link.send_heartbeat()
             self._heartbeat_s = next_tick_s
         if self.perception is not None:

@@ -23,6 +23,7 @@ CEILING_CLEARANCE_M = 0.3
 # A quiet link is ridden out until this long before the autopilot's GCS failsafe acts: its
 # heartbeat-based timer and the executive's message-based one start a heartbeat apart.
 RIDE_OUT_MARGIN_S = 1.0
+PARAMETERS_BUDGET_S = 10.0   # of vehicle time, for the reads to get through a lossy link
 
 
 class PreflightCheck(MissionBehaviour):
@@ -32,7 +33,10 @@ class PreflightCheck(MissionBehaviour):
         self.job: Job | None = None
 
     def initialise(self) -> None:
-        self.job = Job(self.ctx, self.problems)
+        # the reads go again, like every command, when a lossy link drops one (flight.retry)
+        link = self.ctx.link
+        self.job = Job(self.ctx, link.retrying, self.problems, what="preflight parameters",
+                       budget_s=PARAMETERS_BUDGET_S, on_retry=self.retried)
 
     def update(self) -> Status:
         assert self.job is not None       # made in initialise()
