@@ -266,6 +266,9 @@ class EndFlight(MissionBehaviour):
             self.ctx.stop_flying()
             if self.mode == "LAND":
                 self.spot_ned = self._landing_spot()
+            if self.spot_ned is not None:
+                moved_m = float(np.linalg.norm(self.spot_ned[:2] - self.position_ned()[:2]))
+                self.spot_deadline_s = self.now_s() + moved_m / self.ctx.mission.vehicle.speed_mps + LAND_MOVE_SPARE_S
 
     def _landing_spot(self) -> np.ndarray | None:
         """Where to move before landing, if the ground under the vehicle is not clear floor."""
@@ -281,8 +284,6 @@ class EndFlight(MissionBehaviour):
         if not clear_line(snapshot, position_ned[:2], spot_ne, radius_m):
             return None
         self.ctx.record(event="landing spot", moved_m=round(float(np.linalg.norm(spot_ne - position_ned[:2])), 2))
-        moved_m = float(np.linalg.norm(spot_ne - position_ned[:2]))
-        self.spot_deadline_s = self.now_s() + moved_m / self.ctx.mission.vehicle.speed_mps + LAND_MOVE_SPARE_S
         return np.array([spot_ne[0], spot_ne[1], position_ned[2]])
 
     def update(self) -> Status:
