@@ -24,6 +24,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from common.errors import InputError
 from sim.sitl import modes
 from sim.sitl.commands import CommandHandler
+from sim.sitl.groundstation import GroundStationProtocols
 from sim.sitl.config import SitlConfig
 from sim.sitl.faults import SitlFaults
 from sim.sitl.inbound import COMPONENT_ID, SYSTEM_ID, InboundHandler
@@ -100,6 +101,7 @@ class SitlAutopilot:
         if signing_key is not None:
             enable_signing(self.mav, signing_key)
         self.commands = CommandHandler(self)
+        self.groundstation = GroundStationProtocols(self)
         self._inbound = InboundHandler(self)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()

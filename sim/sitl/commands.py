@@ -45,9 +45,15 @@ class CommandHandler:
             mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
                 lambda p: self._request_message([float(mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)]),
             mavlink.MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._reboot,
+            mavlink.MAV_CMD_DO_REPOSITION: lambda p: self._ap.groundstation.do_reposition(p, self._frame),
         }
+        self._frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT   # of the command being handled
 
-    def handle(self, command: int, params: list[float]) -> int:
+    def handle(self, command: int, params: list[float],
+               frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) -> int:
+        """The MAV_RESULT of ``command``; ``frame`` is COMMAND_INT's (a COMMAND_LONG's place is
+        taken as relative to home, as ArduPilot converts it)."""
+        self._frame = frame
         forced = self._ap.faults.reject_commands.get(command)
         if forced is not None:
             return forced

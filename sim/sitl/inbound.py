@@ -12,6 +12,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sim.sitl import modes
 from sim.sitl.geo import latlon_to_ned
+from sim.sitl.groundstation import GroundStationProtocols
 from sim.sitl.params import ParamEntry
 
 if TYPE_CHECKING:
@@ -42,9 +43,10 @@ class InboundHandler:
         self._ap.send(self._ap.mav.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(),
                                                       msg.get_srcComponent()))
 
-    def _run_command(self, msg: Any, command: int, params: list[float]) -> None:
+    def _run_command(self, msg: Any, command: int, params: list[float],
+                     frame: int = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT) -> None:
         with self._ap.statustexts_held() as explanations:
-            result = self._ap.commands.handle(command, params)
+            result = self._ap.commands.handle(command, params, frame)
         self._ap.publish_state()
         self._ack(msg, command, result)
         for text in explanations:
@@ -64,7 +66,7 @@ class InboundHandler:
     def _on_command_int(self, msg: Any) -> None:
         if self._for_us(msg):
             self._run_command(msg, msg.command, [msg.param1, msg.param2, msg.param3, msg.param4,
-                                                 msg.x / 1e7, msg.y / 1e7, msg.z])
+                                                 msg.x / 1e7, msg.y / 1e7, msg.z], msg.frame)
 
     def _on_set_mode(self, msg: Any) -> None:
         if msg.target_system != SYSTEM_ID:
@@ -163,10 +165,23 @@ class InboundHandler:
         if msg.tc1 == 0:
             self._ap.send(self._ap.mav.timesync_encode(int(self._ap.vehicle.now_s * 1e9), msg.ts1))
 
-    def _on_mission_request_list(self, msg: Any) -> None:
-        if self._for_us(msg):   # no mission is held; answering keeps ground stations happy
-            self._ap.send(self._ap.mav.mission_count_encode(msg.get_srcSystem(), msg.get_srcComponent(), 0,
-                                                            getattr(msg, "mission_type", 0)))
+    # -- missions, guided go-to and MAVFTP (sim.sitl.groundstation) --------------------------------
+    def _on_mission(self, msg: Any) -> None:
+        if self._for_us(msg):
+            self._MISSION_MESSAGES[msg.get_type()](self._ap.groundstation, msg)
+
+    def _on_file_transfer(self, msg: Any) -> None:
+        if msg.target_system in (0, SYSTEM_ID):
+            self._ap.groundstation.file_transfer(msg)
+
+    _MISSION_MESSAGES: dict[str, Callable[[GroundStationProtocols, Any], None]] = {
+        "MISSION_COUNT": GroundStationProtocols.mission_count,
+        "MISSION_ITEM_INT": GroundStationProtocols.mission_item_int,
+        "MISSION_REQUEST_LIST": GroundStationProtocols.mission_request_list,
+        "MISSION_REQUEST_INT": GroundStationProtocols.mission_request_int,
+        "MISSION_CLEAR_ALL": GroundStationProtocols.mission_clear_all,
+        "MISSION_SET_CURRENT": GroundStationProtocols.mission_set_current,
+    }
 
     # what each message type a client sends is handled by (the rest are ignored)
     HANDLERS: dict[str, Callable[["InboundHandler", Any], None]] = {
@@ -181,5 +196,6 @@ class InboundHandler:
         "PARAM_SET": _on_param_set,
         "REQUEST_DATA_STREAM": _on_request_data_stream,
         "TIMESYNC": _on_timesync,
-        "MISSION_REQUEST_LIST": _on_mission_request_list,
+        **dict.fromkeys(_MISSION_MESSAGES, _on_mission),
+        "FILE_TRANSFER_PROTOCOL": _on_file_transfer,
     }

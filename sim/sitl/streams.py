@@ -8,7 +8,7 @@ from __future__ import annotations
 
 # MAV_DATA_STREAM id -> the messages ArduCopter sends in it (those this SITL produces).
 STREAM_GROUPS: dict[int, tuple[str, ...]] = {
-    2: ("SYS_STATUS", "GPS_RAW_INT"),                                   # EXTENDED_STATUS
+    2: ("SYS_STATUS", "GPS_RAW_INT", "EXTENDED_SYS_STATE"),             # EXTENDED_STATUS
     3: ("SERVO_OUTPUT_RAW", "RC_CHANNELS"),                              # RC_CHANNELS
     6: ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED"),                   # POSITION
     10: ("ATTITUDE",),                                                   # EXTRA1
@@ -22,7 +22,7 @@ MESSAGE_IDS: dict[int, str] = {
     0: "HEARTBEAT", 1: "SYS_STATUS", 2: "SYSTEM_TIME", 24: "GPS_RAW_INT", 30: "ATTITUDE",
     32: "LOCAL_POSITION_NED", 33: "GLOBAL_POSITION_INT", 36: "SERVO_OUTPUT_RAW",
     65: "RC_CHANNELS", 74: "VFR_HUD", 147: "BATTERY_STATUS",
-    193: "EKF_STATUS_REPORT", 242: "HOME_POSITION", 49: "GPS_GLOBAL_ORIGIN",
+    193: "EKF_STATUS_REPORT", 242: "HOME_POSITION", 49: "GPS_GLOBAL_ORIGIN", 245: "EXTENDED_SYS_STATE",
 }
 
 

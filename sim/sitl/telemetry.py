@@ -49,7 +49,7 @@ class TelemetryBuilder:
             "SERVO_OUTPUT_RAW": self.servo_output_raw, "RC_CHANNELS": self.rc_channels,
             "VFR_HUD": self.vfr_hud, "BATTERY_STATUS": self.battery_status,
             "EKF_STATUS_REPORT": self.ekf_status_report, "HOME_POSITION": self.home_position,
-            "GPS_GLOBAL_ORIGIN": self.gps_global_origin,
+            "GPS_GLOBAL_ORIGIN": self.gps_global_origin, "EXTENDED_SYS_STATE": self.extended_sys_state,
         }
 
     def build(self, name: str) -> Any | None:
@@ -171,6 +171,20 @@ class TelemetryBuilder:
         status = self._v.boot.status
         small = 0.0005 if status.position_ok else 0.0
         return self._mav.ekf_status_report_encode(status.ekf_flags(), small, small, small, small, 0.0)
+
+    def extended_sys_state(self) -> Any:
+        """The landed state, as ArduCopter reports it (clients such as MAVSDK read ``in_air``
+        from it): on the ground, taking off, landing (LAND, or RTL's final descent), in the air."""
+        v = self._v
+        if not v.armed or v.land_complete:
+            landed = mavlink.MAV_LANDED_STATE_ON_GROUND
+        elif v.mode == modes.GUIDED and v.guided.taking_off:
+            landed = mavlink.MAV_LANDED_STATE_TAKEOFF
+        elif v.mode == modes.LAND:
+            landed = mavlink.MAV_LANDED_STATE_LANDING
+        else:
+            landed = mavlink.MAV_LANDED_STATE_IN_AIR
+        return self._mav.extended_sys_state_encode(mavlink.MAV_VTOL_STATE_UNDEFINED, landed)
 
     def home_position(self) -> Any | None:
         v = self._v
