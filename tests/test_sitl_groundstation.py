@@ -113,3 +113,23 @@ def test_extended_sys_state_reports_the_landed_state(sitl_and_client):
     state = client.wait_message("EXTENDED_SYS_STATE", 5.0, client.count())
     assert state.landed_state == mavlink.MAV_LANDED_STATE_IN_AIR
     assert client.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 245) == mavlink.MAV_RESULT_ACCEPTED
+
+
+def test_message_intervals_can_be_read_back(sitl_and_client):
+    sitl, client = sitl_and_client
+    since = client.count()
+    assert client.command(mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0) == mavlink.MAV_RESULT_ACCEPTED
+    assert client.wait_message("MESSAGE_INTERVAL", 2.0, since).interval_us == 1_000_000
+    assert client.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 242, 200_000) == mavlink.MAV_RESULT_ACCEPTED
+    since = client.count()
+    assert client.command(mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 242) == mavlink.MAV_RESULT_ACCEPTED
+    assert client.wait_message("MESSAGE_INTERVAL", 2.0, since).interval_us == 200_000
+
+
+def test_autopilot_version_names_the_vehicle_and_what_it_holds(sitl_and_client):
+    sitl, client = sitl_and_client
+    since = client.count()
+    assert client.command(mavlink.MAV_CMD_REQUEST_MESSAGE, 148) == mavlink.MAV_RESULT_ACCEPTED
+    version = client.wait_message("AUTOPILOT_VERSION", 2.0, since)
+    assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    assert version.uid != 0 and version.vendor_id != 0

@@ -167,6 +167,14 @@ class SitlAutopilot:
         self.streams.set_message_interval(name, interval_us)
         return True
 
+    def message_interval_us(self, message_id: int) -> int | None:
+        """MESSAGE_INTERVAL's answer: the period in µs, -1 when not streamed; None: unknown id."""
+        name = MESSAGE_IDS.get(message_id)
+        if name is None:
+            return None
+        period_s = self.streams.period_s(name)
+        return -1 if period_s is None else int(round(period_s * 1e6))
+
     def send_message_by_id(self, message_id: int) -> bool:
         if message_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             self.send(self.telemetry.autopilot_version())

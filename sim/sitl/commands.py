@@ -38,6 +38,7 @@ class CommandHandler:
             mavlink.MAV_CMD_CONDITION_YAW: self._condition_yaw,
             mavlink.MAV_CMD_DO_SET_HOME: self._set_home,
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._set_message_interval,
+            mavlink.MAV_CMD_GET_MESSAGE_INTERVAL: self._get_message_interval,
             mavlink.MAV_CMD_REQUEST_MESSAGE: self._request_message,
             # the older requests, answered as MAV_CMD_REQUEST_MESSAGE for the message they stand for
             mavlink.MAV_CMD_GET_HOME_POSITION:
@@ -116,6 +117,13 @@ class CommandHandler:
 
     def _set_message_interval(self, p: list[float]) -> int:
         return ACCEPTED if self._ap.set_message_interval(int(p[0]), p[1]) else FAILED
+
+    def _get_message_interval(self, p: list[float]) -> int:
+        interval_us = self._ap.message_interval_us(int(p[0]))
+        if interval_us is None:
+            return FAILED
+        self._ap.send(self._ap.mav.message_interval_encode(int(p[0]), interval_us))
+        return ACCEPTED
 
     def _request_message(self, p: list[float]) -> int:
         return ACCEPTED if self._ap.send_message_by_id(int(p[0])) else FAILED

@@ -32,7 +32,13 @@ CAPABILITIES = (mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
                 | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
                 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
-                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT)
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+                # the mission protocol holds fences and rallies too (sim.sitl.groundstation)
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+# ArduPilot's vendor and product ids for its SITL, and a uid so that clients tell vehicles apart
+VENDOR_ID, PRODUCT_ID, UID = 0x1209, 0x5740, 0x48444946   # "HDIF"
+FLIGHT_CUSTOM_VERSION = list(b"hdsitl00")                 # the git-hash field: this SITL's name
 
 
 class TelemetryBuilder:
@@ -204,4 +210,4 @@ class TelemetryBuilder:
 
     def autopilot_version(self) -> Any:
         return self._mav.autopilot_version_encode(CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0,
-                                                  [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
+                                                  FLIGHT_CUSTOM_VERSION, [0] * 8, [0] * 8, VENDOR_ID, PRODUCT_ID, UID)
