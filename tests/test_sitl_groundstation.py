@@ -133,3 +133,10 @@ def test_autopilot_version_names_the_vehicle_and_what_it_holds(sitl_and_client):
     version = client.wait_message("AUTOPILOT_VERSION", 2.0, since)
     assert version.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
     assert version.uid != 0 and version.vendor_id != 0
+
+
+def test_poshold_and_acro_are_modes_a_client_can_switch_to(sitl_and_client):
+    sitl, client = sitl_and_client
+    for mode in (mavlink.COPTER_MODE_POSHOLD, mavlink.COPTER_MODE_ACRO):
+        assert client.set_mode(mode) == mavlink.MAV_RESULT_ACCEPTED
+        client.wait_message("HEARTBEAT", 5.0, client.count(), lambda m, mode=mode: m.custom_mode == mode)

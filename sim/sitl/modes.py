@@ -3,18 +3,18 @@ from __future__ import annotations
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-STABILIZE, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, BRAKE, SMART_RTL = 0, 2, 3, 4, 5, 6, 9, 17, 21
+STABILIZE, ACRO, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE, SMART_RTL = 0, 1, 2, 3, 4, 5, 6, 9, 16, 17, 21
 
 MODE_NAMES: dict[int, str] = {
-    STABILIZE: "STABILIZE", ALT_HOLD: "ALT_HOLD", AUTO: "AUTO", GUIDED: "GUIDED",
-    LOITER: "LOITER", RTL: "RTL", LAND: "LAND", BRAKE: "BRAKE", SMART_RTL: "SMART_RTL",
+    STABILIZE: "STABILIZE", ACRO: "ACRO", ALT_HOLD: "ALT_HOLD", AUTO: "AUTO", GUIDED: "GUIDED",
+    LOITER: "LOITER", RTL: "RTL", LAND: "LAND", POSHOLD: "POSHOLD", BRAKE: "BRAKE", SMART_RTL: "SMART_RTL",
 }
 
 # ArduCopter sets MAV_MODE_FLAG_GUIDED_ENABLED in the modes that fly to positions by themselves;
 # the reference session shows base_mode 89/217 in GUIDED, RTL and LAND, 81 in STABILIZE.
-_GUIDED_FLAG_MODES = frozenset({AUTO, GUIDED, LOITER, RTL, LAND, BRAKE, SMART_RTL})
+_GUIDED_FLAG_MODES = frozenset({AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE, SMART_RTL})
 # Modes that need a position estimate to be entered while armed (Mode::requires_GPS()).
-POSITION_MODES = frozenset({AUTO, GUIDED, LOITER, RTL, BRAKE, SMART_RTL})
+POSITION_MODES = frozenset({AUTO, GUIDED, LOITER, RTL, POSHOLD, BRAKE, SMART_RTL})
 # Modes ArduCopter refuses to arm in (Mode::allows_arming(); AUTO needs AUTO_OPTIONS).
 NOT_ARMABLE_MODES = frozenset({AUTO, RTL, LAND, SMART_RTL})
 

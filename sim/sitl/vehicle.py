@@ -57,6 +57,8 @@ class Vehicle:
             modes.BRAKE: HoldMode(brake=True), modes.LAND: LandMode(), modes.RTL: RtlMode(),
             modes.STABILIZE: ManualMode(alt_hold=False), modes.ALT_HOLD: ManualMode(alt_hold=True),
             modes.AUTO: HoldMode(brake=False),
+            # no RC is fitted: POSHOLD reads the sticks as LOITER does, ACRO as STABILIZE does
+            modes.POSHOLD: HoldMode(brake=False), modes.ACRO: ManualMode(alt_hold=False),
         }
         self.smart_rtl_path = SmartRtlPath()
         self._modes[modes.SMART_RTL] = SmartRtlMode(self.smart_rtl_path)
