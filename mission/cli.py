@@ -22,7 +22,7 @@ EXIT_LINK_FAILED = 3
 # Sub-command modules under mission/commands/, in the order ``--help`` lists them.
 COMMAND_MODULES = [
     "validate", "show", "dry_run", "launch",
-    "sitl",
+    "sitl", "sitl_params",
     "dataset",
     "train",
     "evaluate",

@@ -47,8 +47,9 @@ SMART_RTL_ACCURACY_M = 0.5
 def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """The built-in SITL's parameters for this mission.
 
-    In lockstep the link's heartbeat goes out once a second of *simulated* time, so the GCS
-    failsafe keeps ArduCopter's default timeout (5 s: five heartbeats) at any speed-up.
+    In lockstep the link's heartbeat goes out on *simulated* time (twice a second), so the GCS
+    failsafe keeps ArduCopter's default timeout (5 s) at any speed-up. ``humandiffusion
+    sitl-params`` prints the same, with what ArduPilot's own SITL needs besides, as a .parm file.
     """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
     gcs_timeout_s = GCS_TIMEOUT_S

@@ -29,6 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the simulated clock K times faster than real time (default 1)")
     parser.add_argument("--ekf-ready", type=float, default=None, metavar="S",
                         help="seconds of EKF warm-up before arming is allowed (default 42, as ArduCopter)")
+    parser.add_argument("--param-file", metavar="FILE",
+                        help="a .parm file (NAME VALUE a line; `humandiffusion sitl-params MISSION --for builtin` "
+                             "writes one): names the SITL does not hold are skipped with a warning")
     parser.add_argument("--signing-key", metavar="FILE",
                         help="MAVLink 2 signing key file (64 hex digits or a passphrase): sign everything "
                              "and ignore unsigned commands, as ArduPilot does once signing is set up")
@@ -42,6 +45,12 @@ def run(args: argparse.Namespace) -> int:
         if args.ekf_ready < 0:
             raise InputError("must be >= 0", field="--ekf-ready")
         config.ekf_ready_s = args.ekf_ready
+    if args.param_file:
+        from sim.sitl.params import read_param_file
+        values, unknown = read_param_file(args.param_file)
+        config.params.update(values)
+        for name in unknown:
+            log.warning("%s: %s is not a parameter of the built-in SITL: skipped", args.param_file, name)
     home = None
     if not 0 < args.body_radius <= 5:
         raise InputError(f"must be from 0 to 5 m, not {args.body_radius:g}", field="--body-radius")

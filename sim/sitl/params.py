@@ -141,3 +141,33 @@ class ParamStore:
     def __iter__(self) -> Iterator[ParamEntry]:
         for index, name in enumerate(self._names):
             yield ParamEntry(name, self._values[name], self._types[name], index)
+
+
+def read_param_file(path: str) -> tuple[dict[str, float], list[str]]:
+    """A ``.parm`` file (``NAME VALUE`` a line, ``#`` comments, commas allowed as in ArduPilot's
+    files): the values this SITL holds, and the names it does not (ArduPilot warns of those and
+    carries on, and so does the caller). A malformed line is an :class:`InputError`."""
+    from pathlib import Path
+
+    from common.errors import InputError
+
+    known = {name for name, _, _ in PARAM_TABLE}
+    values: dict[str, float] = {}
+    unknown: list[str] = []
+    try:
+        lines = Path(path).read_text().splitlines()
+    except OSError as error:
+        raise InputError(f"cannot read: {error.strerror}", file=path) from None
+    for number, line in enumerate(lines, start=1):
+        text = line.split("#", 1)[0].replace(",", " ").split()
+        if not text:
+            continue
+        try:
+            name, value = text[0].upper(), float(text[1])
+        except (IndexError, ValueError):
+            raise InputError(f"expected NAME VALUE, got {line.strip()!r}", file=path, line=number) from None
+        if name in known:
+            values[name] = value
+        else:
+            unknown.append(name)
+    return values, unknown
