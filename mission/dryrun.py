@@ -44,6 +44,16 @@ AUTOPILOT_SPEED_SHARE = 0.6
 SMART_RTL_ACCURACY_M = 0.5
 
 
+REPORTED_SOURCE = "reported position (external autopilot: its own truth is not visible)"
+
+
+def _reported_position_ned() -> np.ndarray:
+    import py_trees
+
+    from mission import blackboard as bb
+    return np.asarray(py_trees.blackboard.Blackboard.storage.get(bb.POSITION_NED, [0.0, 0.0, 0.0]), dtype=float)
+
+
 def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """The built-in SITL's parameters for this mission.
 
@@ -107,9 +117,13 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         return {person.name: world.person_position_ned(person, t_s) for person in world.people}
 
     if connect is not None:
-        # An external autopilot's true position is unknown here: no ground-truth scoring.
+        # An external autopilot's own truth is not visible here: the flight is scored at the
+        # position it reports (what the executive posts each tick), against the world's truth.
+        from sim.clearance import WorldClearance
         camera = capture if camera_faults is None else camera_faults.wrap(capture)
-        return fly(mission, connect, camera, intrinsics, log_dir, seed=seed, ground_truth=None,
+        truth = GroundTruth(_reported_position_ned, people_ned, obstacle_clearance=WorldClearance(world).obstacle,
+                            source=REPORTED_SOURCE, body_radius_m=mission.vehicle.radius_m)
+        return fly(mission, connect, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,
                    progress=progress, max_duration_s=max_duration_s, oracle_noise=oracle_noise)
 
     from common.signing import load_signing_key

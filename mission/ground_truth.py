@@ -28,6 +28,15 @@ AIRBORNE_M = 0.3
 MISSED_BEYOND_M = 1.0
 
 
+@dataclass(frozen=True)
+class Touch:
+    """The body touching something at the scored position (an external SITL's flight)."""
+
+    time_s: float
+    what: str
+    position_ned: np.ndarray
+
+
 @dataclass
 class GroundTruth:
     """Scores a flight against the world's truth.
@@ -43,10 +52,14 @@ class GroundTruth:
     obstacle_clearance: Callable[[np.ndarray], Any] | None = None
     contact: Callable[[], Any] = lambda: None
     source: str = "simulator"        # where the vehicle's position comes from (the SITL's physics)
+    # With an external SITL nothing reports a touch: the body of this radius, at the scored
+    # position, touching an obstacle is taken as one (0: rely on ``contact``)
+    body_radius_m: float = 0.0
     closest_m: dict[str, float] = field(default_factory=dict)
     closest_at: dict[str, dict] = field(default_factory=dict)     # name -> when and where the closest was
     closest_obstacle: dict | None = None
     approach_ends: list[dict] = field(default_factory=list)
+    touched: Any = None
 
     def observe(self, t_s: float) -> None:
         vehicle_ned = np.asarray(self.vehicle_ned(), dtype=float)
@@ -59,6 +72,8 @@ class GroundTruth:
         if self.obstacle_clearance is None or -vehicle_ned[2] < AIRBORNE_M:
             return
         nearest = self.obstacle_clearance(vehicle_ned)
+        if self.body_radius_m > 0 and self.touched is None and nearest.distance_m < self.body_radius_m:
+            self.touched = Touch(float(t_s), nearest.what, vehicle_ned.copy())
         if self.closest_obstacle is None or nearest.distance_m < self.closest_obstacle["distance_m"]:
             self.closest_obstacle = {"distance_m": round(float(nearest.distance_m), 3), "what": nearest.what,
                                      "time_s": round(float(t_s), 2),
@@ -80,7 +95,7 @@ class GroundTruth:
 
     def summary(self) -> dict:
         """The figures for ``summary.json``."""
-        contact = self.contact()
+        contact = self.contact() or self.touched
         return {
             "closest_horizontal_approach_m": dict(self.closest_m),
             "closest_horizontal_approach_at": dict(self.closest_at),

@@ -25,4 +25,9 @@ def print_summary(summary: dict, log_dir: Path) -> None:
         print(f"  {step['name']:<40} {step['result']}" + (f"  ({step['message']})" if step["message"] else ""))
     for name, distance_m in summary.get("closest_horizontal_approach_m", {}).items():
         print(f"  closest horizontal approach to {name}: {distance_m:.2f} m")
+    if summary.get("closest_obstacle"):
+        closest = summary["closest_obstacle"]
+        print(f"  closest approach to an obstacle: {closest['distance_m']:.2f} m ({closest['what']})")
+    if summary.get("ground_truth") not in (None, "simulator"):
+        print(f"  scored at the {summary['ground_truth']}")
     print(f"  log: {log_dir}")

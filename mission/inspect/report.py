@@ -34,6 +34,8 @@ def report(log: FlightLog) -> str:
 
     closest = summary.get("closest_horizontal_approach_m") or {}
     lines += ["", "Closest horizontal approach"]
+    if summary.get("ground_truth") not in (None, "simulator"):
+        lines.append(f"  scored at the {summary['ground_truth']}")
     standoff_m = standoff_from_mission(log.mission_text)
     for name, distance_m in closest.items():
         verdict = ""
