@@ -125,3 +125,21 @@ def test_a_vehicle_inside_a_margin_plans_its_way_out_never_further_in():
     assert route is not None
     dense = np.linspace(route.points_ne[:-1], route.points_ne[1:], 50).reshape(-1, 2)
     assert np.min(np.linalg.norm(dense - [1.0, 1.9], axis=1)) >= 1.0
+
+
+def test_the_guard_stops_on_a_route_into_the_wall_and_not_on_the_way_out_of_its_margin():
+    from mission.navigation.navigator import _route_clearance_ahead
+
+    snapshot = _mapped("wall.yaml", [(0.0, 0.0, 0.0)]).snapshot()      # its face 4.85 m north
+    into_ned = np.array([[3.5, 0.0, -1.5], [6.0, 0.0, -1.5]])
+    hit_m = _route_clearance_ahead(snapshot, into_ned, into_ned[0], 3.0, 0.3)
+    assert hit_m is not None and 0.9 < hit_m < 1.2          # 0.3 m short of the face
+    # 0.2 m from the face, backing away: the way out starts inside the clearance, and goes on
+    out_ned = np.array([[4.65, 0.0, -1.5], [3.0, 0.0, -1.5]])
+    assert _route_clearance_ahead(snapshot, out_ned, out_ned[0], 3.0, 0.3) is None
+    # along the face at 0.2 m: no deeper than it starts, so no stop either
+    along_ned = np.array([[4.65, -1.0, -1.5], [4.65, 1.0, -1.5]])
+    assert _route_clearance_ahead(snapshot, along_ned, along_ned[0], 3.0, 0.3) is None
+    # parallel to the wall, well clear
+    clear_ned = np.array([[2.0, -2.0, -1.5], [2.0, 2.0, -1.5]])
+    assert _route_clearance_ahead(snapshot, clear_ned, clear_ned[0], 5.0, 0.3) is None

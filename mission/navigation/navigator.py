@@ -459,27 +459,27 @@ def _route_clearance_ahead(snapshot, route_ned: np.ndarray, position_ned: np.nda
     samples = densify(ahead_ned[:, :2], snapshot.resolution_m / 2)
     along_m = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(samples, axis=0), axis=1))])
     samples, along_m = samples[along_m <= lookahead_m], along_m[along_m <= lookahead_m]
+    if not len(samples):
+        return None
     occupied = snapshot.occupied
-    age_s = snapshot.age_s()
     reach = int(math.ceil((clearance_m + MAX_AGE_MARGIN_M) / snapshot.resolution_m))
-    cells = snapshot.cells_of(samples)
+    cells = np.asarray(snapshot.cells_of(samples))
     rows, cols = occupied.shape
-    allowed_m = 0.0                    # how far inside the clearance the route may run (where it starts)
-    for index, ((r, c), s_m, point_ne) in enumerate(zip(cells, along_m, samples)):
-        r0, r1, c0, c1 = max(r - reach, 0), min(r + reach + 1, rows), max(c - reach, 0), min(c + reach + 1, cols)
-        if r0 >= r1 or c0 >= c1:
-            continue
-        near = np.argwhere(occupied[r0:r1, c0:c1]) + [r0, c0]
-        if not len(near):
-            continue
-        distance_m = np.linalg.norm(snapshot.centres_of(near) - point_ne, axis=1)
-        margin_m = np.clip(drift_mps * age_s[near[:, 0], near[:, 1]], 0.0, MAX_AGE_MARGIN_M)
-        inside_m = float(np.max(clearance_m + margin_m - distance_m))
-        if index == 0:
-            allowed_m = max(0.0, inside_m) + DEEPER_TOLERANCE_M
-        elif inside_m > allowed_m:
-            return float(s_m)
-    return None
+    # the occupied cells within reach of any sample, then every sample against every one of them
+    r0, r1 = max(int(cells[:, 0].min()) - reach, 0), min(int(cells[:, 0].max()) + reach + 1, rows)
+    c0, c1 = max(int(cells[:, 1].min()) - reach, 0), min(int(cells[:, 1].max()) + reach + 1, cols)
+    if r0 >= r1 or c0 >= c1:
+        return None
+    near = np.argwhere(occupied[r0:r1, c0:c1]) + [r0, c0]
+    if not len(near):
+        return None
+    margin_m = np.clip(drift_mps * snapshot.age_s()[near[:, 0], near[:, 1]], 0.0, MAX_AGE_MARGIN_M)
+    distance_m = np.linalg.norm(samples[:, None, :] - snapshot.centres_of(near)[None, :, :], axis=2)
+    inside_m = np.max(clearance_m + margin_m[None, :] - distance_m, axis=1)
+    # how far inside the clearance the route may run: as deep as where it starts (the way out)
+    allowed_m = max(0.0, float(inside_m[0])) + DEEPER_TOLERANCE_M
+    deeper = np.nonzero(inside_m[1:] > allowed_m)[0]
+    return float(along_m[deeper[0] + 1]) if len(deeper) else None
 
 
 def _heading_along(route_ned: np.ndarray, distance_m: float) -> float | None:
