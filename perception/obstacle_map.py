@@ -149,6 +149,7 @@ class ObstacleMap:
         self._floor = np.zeros(self.shape, dtype=bool)
         self._seen_s = np.full(self.shape, -np.inf)
         self._time_s: float | None = None
+        self._snapshot: MapSnapshot | None = None   # the copy handed out since the last apply()
         self.latest: MapUpdate | None = None
 
     # --- off the tick: a frame into an update -----------------------------------------------------
@@ -202,15 +203,24 @@ class ObstacleMap:
             np.maximum.at(self._top_m.reshape(-1), update.top_cells, update.top_m)
             self._low.reshape(-1)[update.low_cells] = True
             self._floor.reshape(-1)[update.floor_cells] = True
+            self._snapshot = None
             self.latest = update
 
     def snapshot(self) -> MapSnapshot:
+        """The map as of the last update: one read-only copy, shared until the next apply()
+        (the tick asks for it several times, and the planners on other threads hold it)."""
         with self._lock:
-            return MapSnapshot(time_s=self._time_s if self._time_s is not None else 0.0,
-                               origin_ne=self.origin_ne.copy(), resolution_m=self.config.resolution_m,
-                               log_odds=self._log_odds.copy(), top_m=self._top_m.copy(), low=self._low.copy(),
-                               floor=self._floor.copy(), seen_s=self._seen_s.copy(),
-                               occupied_log_odds=self.config.occupied)
+            if self._snapshot is None:
+                arrays = [array.copy() for array in (self.origin_ne, self._log_odds, self._top_m, self._low,
+                                                     self._floor, self._seen_s)]
+                for array in arrays:
+                    array.setflags(write=False)
+                origin_ne, log_odds, top_m, low, floor, seen_s = arrays
+                self._snapshot = MapSnapshot(time_s=self._time_s if self._time_s is not None else 0.0,
+                                             origin_ne=origin_ne, resolution_m=self.config.resolution_m,
+                                             log_odds=log_odds, top_m=top_m, low=low, floor=floor, seen_s=seen_s,
+                                             occupied_log_odds=self.config.occupied)
+            return self._snapshot
 
     # --- cells ------------------------------------------------------------------------------------
 
