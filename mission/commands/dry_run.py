@@ -6,7 +6,6 @@ PX4) is flown and the simulated camera is rendered at the pose it reports.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
@@ -45,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from mission.dryrun import dry_run
     from mission.loader import load_mission
     from mission.outcome import exit_code, print_summary
+    from mission.progress import progress_printer
     from perception.camera import CameraIntrinsics
     from sim.faults_config import load_fault_profile
 
@@ -54,11 +54,10 @@ def run(args: argparse.Namespace) -> int:
     mission = apply_detector_arguments(load_mission(args.mission), args)
     faults = load_fault_profile(args.faults, args.seed, mission.faults, str(mission.path))
     log_dir = args.log_dir or Path("runs") / f"{mission.name}-{time.strftime('%Y%m%d-%H%M%S')}"
-    progress = None if args.quiet else (lambda line: print(f"\r{line}", end="", file=sys.stderr, flush=True))
+    progress, finish = progress_printer() if not args.quiet else (None, lambda: None)
     summary = dry_run(mission, log_dir, connect=args.connect, speedup=args.speedup, seed=args.seed,
                       intrinsics=CameraIntrinsics.d455(width, height), progress=progress,
                       faults=None if faults.empty else faults)
-    if progress is not None:
-        print(file=sys.stderr)
+    finish()
     print_summary(summary, log_dir)
     return exit_code(summary)
