@@ -82,7 +82,7 @@ def test_carrot_waits_for_a_vehicle_that_does_not_move(vehicle):
     streamer.stop()
 
 
-def test_companion_heartbeat_is_1_hz_of_vehicle_time(vehicle):
+def test_companion_heartbeat_is_2_hz_of_vehicle_time(vehicle):
     peer, link = vehicle
     peer.max_speed_mps = 1e-9                        # streams LOCAL_POSITION_NED on its 4x clock
     assert peer.wait_for(lambda: link.telemetry.vehicle_clock_rate > 3.5, 3.0)
@@ -91,7 +91,7 @@ def test_companion_heartbeat_is_1_hz_of_vehicle_time(vehicle):
     assert peer.wait_for(lambda: len(peer.received("HEARTBEAT")) >= first + 5, 2.5)
     beats = peer.received("HEARTBEAT")[first:first + 5]
     gaps_s = np.diff([m.peer_time_boot_ms for m in beats]) / 1000       # vehicle seconds
-    assert np.all((gaps_s > 0.7) & (gaps_s < 1.4))
+    assert np.all((gaps_s > 0.35) & (gaps_s < 0.7))
 
 
 def test_rate_below_four_hz_is_refused(vehicle):
