@@ -42,13 +42,13 @@ import numpy as np
 from scipy import ndimage
 
 from perception.camera import CameraIntrinsics, CameraPose, world_to_pixel
+from common.bodies import PERSON_RADIUS_M
 from planner.grid_path import shortest_path
 from planner.floor_grid import FloorGrid, disk_footprint, inflate
 from planner.project import (FLOOR_TOLERANCE_M, depth_points_ned, floor_cells_in_view, pixels_to_floor_ned,
                              seen_cells)
 
 GRID_MARGIN_M = 3.0
-PERSON_RADIUS_M = 0.25
 STANDOFF_M = 1.0  # people's inflation in the ground truth (dataset.DatasetConfig.standoff_m)
 # A standing thing counts as person-sized when its floor footprint fits in PERSON_EXTENT_M and its
 # top is between PERSON_MIN_TOP_M and PERSON_TOP_M (standing: people are 1.55–1.9 m tall), or its

@@ -17,10 +17,9 @@ from typing import Union
 
 import numpy as np
 
+from common.bodies import PERSON_RADIUS_M
 from sim.occupancy import OccupancyGrid, build_occupancy_grid
 
-# Radius of the disc a person's body covers on the floor, for collisions and occupancy.
-PERSON_RADIUS_M = 0.25
 
 Rgb = tuple[int, int, int]
 
