@@ -23,7 +23,10 @@ CEILING_CLEARANCE_M = 0.3
 # A quiet link is ridden out until this long before the autopilot's GCS failsafe acts: its
 # heartbeat-based timer and the executive's message-based one start a heartbeat apart.
 RIDE_OUT_MARGIN_S = 1.0
-PARAMETERS_BUDGET_S = 10.0   # of vehicle time, for the reads to get through a lossy link
+# Of vehicle time, for the reads to get through a lossy link. On the ground waiting costs nothing,
+# and a dry run's lockstep lets one unanswered read (its timeout on the wall clock) take seconds
+# of the vehicle's: 10 s left no room for a second try.
+PARAMETERS_BUDGET_S = 30.0
 
 
 class PreflightCheck(MissionBehaviour):

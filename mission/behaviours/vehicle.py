@@ -27,6 +27,7 @@ LAND_MOVE_SPARE_S = 10.0
 AUTOPILOT_ENDINGS = ("SMART_RTL", "RTL", "LAND")
 # Temporary refusals and unanswered commands are tried again for this long (vehicle seconds).
 COMMAND_BUDGET_S = 10.0
+GROUND_COMMAND_BUDGET_S = 30.0   # GUIDED and arming, on the ground: waiting there costs nothing
 # A site the clearance keeps the vehicle from is flown to the nearest point it allows within this.
 SITE_TOLERANCE_M = 1.0
 # Home behind something the camera shows (a drifted estimate puts it past a wall): as near as the
@@ -47,8 +48,9 @@ class Takeoff(MissionBehaviour):
 
     def _take_off(self) -> None:
         link = self.ctx.link
-        link.retrying(lambda: link.set_mode("GUIDED"), what="GUIDED", budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
-        link.retrying(link.arm, what="arming", budget_s=COMMAND_BUDGET_S, on_retry=self.retried)
+        link.retrying(lambda: link.set_mode("GUIDED"), what="GUIDED", budget_s=GROUND_COMMAND_BUDGET_S,
+                      on_retry=self.retried)
+        link.retrying(link.arm, what="arming", budget_s=GROUND_COMMAND_BUDGET_S, on_retry=self.retried)
         link.takeoff(self.target_altitude_m)
 
     def update(self) -> Status:
