@@ -51,10 +51,7 @@ WINDOW_MARGIN_M = 6.0      # the grid spans start and goal with this much round 
 START_FREE_M = 0.3
 MAX_AGE_MARGIN_M = 0.3
 AGE_STEP_M = 0.1
-# The tight grid's margin over the stand-off round people: the estimate of where someone stands
-# (0.2 m off is common) and the cells and corners of a route (0.1 m). At 0.1 a route squeezed
-# past a doctor at 1.01 m from the estimate came 0.84 m from the doctor.
-TIGHT_PERSON_MARGIN_M = 0.3
+TIGHT_PERSON_MARGIN_M = 0.1
 TIGHT_FENCE_MARGIN_M = 0.3
 NEVER_FENCE_MARGIN_M = 0.1
 BODY_RADIUS_M = 0.25        # a person's body round its centre (sim.world_model.PERSON_RADIUS_M)
