@@ -86,7 +86,9 @@ class _Section:
     def word(self, key: str, default: str | None = None, *, choices: tuple[str, ...] | None = None) -> str:
         """:meth:`text` for a field that always has a value: required when ``default`` is None."""
         value = self.text(key, default, required=default is None, choices=choices)
-        assert value is not None
+        if value is None:       # written as null: left out, it would have had its default
+            wanted = f"one of {', '.join(choices)}" if choices else "a non-empty string"
+            raise self.error(key, f"must be {wanted}, not null")
         return value
 
     def path_text(self, key: str) -> Path | None:

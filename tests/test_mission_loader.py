@@ -77,6 +77,7 @@ BAD = {
     "negative timeout": (GOOD.replace("timeout_s: 30", "timeout_s: -5"), 14, "steps[2].find.timeout_s"),
     "geofence inverted": (GOOD.replace("north_max_m: 20", "north_max_m: -5"), 7, "safety.geofence.north_max_m"),
     "NUL in a file path": (GOOD.replace("name: handover\n", 'name: handover\nworld: "hall\\0.yaml"\n'), 2, "world"),
+    "a choice written as null": (GOOD.replace("steps:\n", "planner: {kind: null}\nsteps:\n"), 11, "planner.kind"),
     "duplicate key": (GOOD.replace("  speed_mps: 0.3\n", "  speed_mps: 0.3\n  speed_mps: 0.4\n"), 5, None),
     "stand-off inside the safety stand-off": (GOOD.replace("approach: {target: doctor}",
                                                            "approach: {target: doctor, standoff_m: 0.5}"), 15,
