@@ -28,3 +28,21 @@ def shared_reference(name: str) -> Path:
             pytest.fail(message)
         pytest.skip(message)
     return path
+
+
+def vehicle_board(**values):
+    """A fresh blackboard with the vehicle keys writable and ``values`` (blackboard keys of
+    ``mission.blackboard``, by their constant's name: ``POSITION_OK=True``) set: what a
+    behaviour's unit test reads as the vehicle's state."""
+    import py_trees
+    from py_trees.common import Access
+
+    from mission import blackboard as bb
+
+    py_trees.blackboard.Blackboard.clear()
+    client = py_trees.blackboard.Client(name="test")
+    for key in bb.VEHICLE_KEYS:
+        client.register_key(key=key, access=Access.WRITE)
+    for name, value in values.items():
+        client.set(getattr(bb, name), value)
+    return client

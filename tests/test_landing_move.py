@@ -3,14 +3,15 @@ move takes: a vehicle the wind holds off the spot lands rather than hover until 
 from __future__ import annotations
 
 import numpy as np
-import py_trees
 import pytest
-from py_trees.common import Access, Status
+from py_trees.common import Status
 
 from mission import blackboard as bb
 from mission.behaviours.vehicle import LAND_MOVE_SPARE_S, EndFlight
 from mission.context import MissionContext
 from mission.loader import load_mission
+
+from conftest import vehicle_board
 
 SPOT_NED = np.array([1.0, 0.0, -1.5])
 HELD_OFF_NED = np.array([0.7, 0.0, -1.5])      # where the wind holds it: 0.3 m short of the spot
@@ -38,17 +39,8 @@ class _Streamer:
 
 @pytest.fixture
 def board():
-    py_trees.blackboard.Blackboard.clear()
-    client = py_trees.blackboard.Client(name="test")
-    for key in bb.VEHICLE_KEYS:
-        client.register_key(key=key, access=Access.WRITE)
-    client.set(bb.ARMED, True)
-    client.set(bb.MODE, "GUIDED")
-    client.set(bb.LINK_OK, True)
-    client.set(bb.POSITION_NED, [0.0, 0.0, -1.5])
-    client.set(bb.VELOCITY_NED, [0.0, 0.0, 0.0])
-    client.set(bb.TIME_S, 100.0)
-    return client
+    return vehicle_board(ARMED=True, MODE="GUIDED", LINK_OK=True, POSITION_NED=[0.0, 0.0, -1.5],
+                         VELOCITY_NED=[0.0, 0.0, 0.0], TIME_S=100.0)
 
 
 def test_a_landing_move_the_wind_holds_short_of_its_spot_lands_after_its_time(board, monkeypatch) -> None:

@@ -2,17 +2,16 @@
 the built-in SITL's ``--param-file`` reader."""
 from __future__ import annotations
 
-import py_trees
 import pytest
-from py_trees.common import Access
 
 from flight.errors import CommandTimeout
-from mission import blackboard as bb
 from mission.behaviours.preflight import PreflightCheck
 from mission.cli import EXIT_BAD_INPUT, main
 from mission.context import MissionContext
 from mission.loader import load_mission
 from sim.sitl.params import ParamStore, read_param_file
+
+from conftest import vehicle_board
 
 MISSION = "missions/accident_response.yaml"
 
@@ -44,13 +43,7 @@ def _parm(tmp_path, capsys, target: str) -> tuple[dict[str, float], list[str]]:
 
 @pytest.fixture
 def board():
-    py_trees.blackboard.Blackboard.clear()
-    client = py_trees.blackboard.Client(name="test")
-    for key in bb.VEHICLE_KEYS:
-        client.register_key(key=key, access=Access.WRITE)
-    client.set(bb.POSITION_OK, True)
-    client.set(bb.BATTERY_PCT, 100.0)
-    return client
+    return vehicle_board(POSITION_OK=True, BATTERY_PCT=100.0)
 
 
 @pytest.mark.parametrize("target", ["builtin", "ardupilot"])
