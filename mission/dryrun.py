@@ -17,8 +17,10 @@ import logging
 from pathlib import Path
 
 import numpy as np
+import py_trees
 
 from common.errors import InputError
+from mission import blackboard as bb
 from mission.ground_truth import GroundTruth
 from mission.flight_setup import fly
 from mission.perception_loop import Capture
@@ -48,9 +50,7 @@ REPORTED_SOURCE = "reported position (external autopilot: its own truth is not v
 
 
 def _reported_position_ned() -> np.ndarray:
-    import py_trees
-
-    from mission import blackboard as bb
+    """Where the autopilot says it is, as the executive posted it this tick (scored every tick)."""
     return np.asarray(py_trees.blackboard.Blackboard.storage.get(bb.POSITION_NED, [0.0, 0.0, 0.0]), dtype=float)
 
 

@@ -29,8 +29,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="ArduPilot's own SITL (default) or the built-in one")
 
 
-def ardupilot_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> list[tuple[str, float, str]]:
-    """(name, value, why) for each parameter the mission needs set."""
+def mission_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> list[tuple[str, float, str]]:
+    """(name, value, why) for each parameter the mission needs set on ``target``'s SITL."""
     from mission.dryrun import BATTERY_CAPACITY_MAH, sitl_params
 
     why = {"FS_GCS_ENABLE": "GCS failsafe: SmartRTL, else RTL, when the executive's heartbeats stop",
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"# arducopter --model + --defaults copter.parm,FILE --home {home}")
     else:
         print("# humandiffusion sitl --world WORLD --param-file FILE")
-    for name, value, why in ardupilot_parameters(mission, ceiling_m, args.target):
+    for name, value, why in mission_parameters(mission, ceiling_m, args.target):
         text = f"{value:g}" if value != int(value) else f"{int(value)}"
         print(f"{name:<18} {text:<8}" + (f"  # {why}" if why else ""))
     return 0
