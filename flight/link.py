@@ -29,6 +29,7 @@ from flight.retry import with_retries
 from flight.targets import type_mask
 from flight.telemetry import Telemetry, TelemetryCache
 from flight.tlog import TlogWriter
+from flight.world_frame import WorldFrame
 
 __all__ = ["VehicleLink", "Telemetry"]
 
@@ -94,6 +95,9 @@ class VehicleLink:
         self._threads: list[threading.Thread] = []
         self._link_lost_reported = False
         self._started_monotonic_s = time.monotonic()
+        # Positions above the link are in the mission's world frame; the autopilot's estimate
+        # may have drifted off it (flight.world_frame). Zero offset until something measures one.
+        self.world = WorldFrame()
 
     # --- lifecycle ------------------------------------------------------------------------------
 
@@ -130,6 +134,8 @@ class VehicleLink:
         """Wait until the EKF reports a usable position and LOCAL_POSITION_NED is arriving."""
         self._require_link()
         telemetry = self._cache.wait_until(lambda t: t.position_ok, timeout_s)
+        if telemetry is not None:
+            telemetry = self.world.to_world(telemetry)
         if telemetry is None:
             lines = "; ".join(text for _, _, text in self._cache.statustexts()[-3:])
             raise LinkError(f"{self.url}: no position estimate within {timeout_s:.0f} s"
@@ -158,7 +164,8 @@ class VehicleLink:
 
     @property
     def telemetry(self) -> Telemetry:
-        return self._cache.snapshot()
+        """The latest telemetry, positions in the world frame."""
+        return self.world.to_world(self._cache.snapshot())
 
     def vehicle_time_s(self) -> float:
         """The vehicle's clock (time_boot_ms of its latest message); SITL speed-up shows here."""
@@ -175,8 +182,9 @@ class VehicleLink:
                             on_retry=on_retry)
 
     def wait_telemetry(self, predicate: Callable[[Telemetry], bool], timeout_s: float) -> Telemetry | None:
-        """Block until ``predicate(telemetry)`` holds; ``None`` after ``timeout_s``."""
-        return self._cache.wait_until(predicate, timeout_s)
+        """Block until ``predicate(telemetry)`` holds (positions in the world frame); ``None`` after ``timeout_s``."""
+        telemetry = self._cache.wait_until(lambda t: predicate(self.world.to_world(t)), timeout_s)
+        return None if telemetry is None else self.world.to_world(telemetry)
 
     @property
     def link_lost(self) -> bool:
@@ -253,15 +261,16 @@ class VehicleLink:
 
     def hold(self) -> None:
         """Hold where the vehicle is now (a GUIDED position target at its current position)."""
-        position_ned = self._cache.snapshot().position_ned
+        position_ned = self.telemetry.position_ned
         if not np.all(np.isfinite(position_ned)):
             raise VehicleError("cannot hold: no position estimate yet")
         self.send_position_target_ned(position_ned)
 
     def send_position_target_ned(self, position_ned: Vector, yaw_rad: float | None = None,
                                  velocity_ned: Vector | None = None) -> None:
-        """One SET_POSITION_TARGET_LOCAL_NED: a position, with an optional velocity feed-forward."""
-        self._send_local_target(position_ned, velocity_ned, yaw_rad)
+        """One SET_POSITION_TARGET_LOCAL_NED: a world-frame position (sent in the autopilot's
+        frame), with an optional velocity feed-forward."""
+        self._send_local_target(self.world.to_autopilot(position_ned), velocity_ned, yaw_rad)
 
     def get_param(self, name: str) -> float:
         """Read a parameter (PARAM_REQUEST_READ, answered by PARAM_VALUE)."""

@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 
 from mission.people import PeopleMemory
-from mission.schema import Mission
+from mission.schema import Geofence, Mission
 
 
 class MissionClock:
@@ -138,6 +138,29 @@ class MissionContext:
         where the people the mission tracks are estimated to be."""
         return self.people.people_ne(now_s) + tracked_goals_ne()
 
+    @property
+    def geofence(self) -> Geofence | None:
+        """The mission's geofence as the executive must keep to it now (:meth:`fence_in_world`)."""
+        return self.fence_in_world(self.mission.safety.geofence)
+
+    def fence_in_world(self, fence: Geofence | None) -> Geofence | None:
+        """The part of ``fence`` (world frame) where the autopilot, too, believes the vehicle inside.
+
+        Its estimate may have drifted off the world frame (:mod:`mission.relocalise`); its own
+        fence, the ground station's map and the flight log all go by the estimate. So a place is
+        inside only when it is inside in both frames: the fence shrinks on the side the estimate
+        drifted toward.
+        """
+        world = getattr(self.link, "world", None)
+        if fence is None or world is None:
+            return fence
+        offset_n, offset_e = (float(v) for v in world.offset_ne)
+        if offset_n == 0.0 and offset_e == 0.0:
+            return fence
+        north = _overlap(fence.north_min_m, fence.north_max_m, offset_n)
+        east = _overlap(fence.east_min_m, fence.east_max_m, offset_e)
+        return Geofence(north[0], north[1], east[0], east[1], fence.ceiling_m)
+
     def stop_flying(self) -> None:
         """Stop streaming the path and hold (in the air); never raises (it runs while things go wrong)."""
         if self.streamer is None:
@@ -174,3 +197,11 @@ class MissionContext:
 
     def record(self, **event: Any) -> None:
         self.events.append({"time_s": round(self.now_s(), 3), **event})
+
+
+def _overlap(low: float, high: float, offset: float) -> tuple[float, float]:
+    """[low, high] and the same shifted by -offset, overlapped (a point when they do not)."""
+    new_low, new_high = max(low, low - offset), min(high, high - offset)
+    if new_low > new_high:
+        new_low = new_high = 0.5 * (new_low + new_high)
+    return new_low, new_high

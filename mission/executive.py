@@ -32,6 +32,7 @@ from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
 from mission.ground_truth import GroundTruth
 from mission.keeper import StandoffKeeper
+from mission.relocalise import DriftFilter
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
@@ -69,6 +70,9 @@ class Executive:
         self._heartbeat_s = -HEARTBEAT_PERIOD_S
         self._quiet = False           # riding out a quiet link (see _riding_out)
         self.keeper = StandoffKeeper(ctx)
+        # the world frame against the estimate's drift (mission.relocalise); zero drift: none
+        self.drift = DriftFilter(ctx.mission.vehicle.estimate_drift_mps)
+        self._last_tick_s: float | None = None
 
     def interrupt(self) -> None:
         """Ask the loop to stop at the next tick and bring the vehicle to a safe state."""
@@ -110,6 +114,7 @@ class Executive:
                     outcome = OUTCOME_INTERRUPTED
                     break
                 began = time.perf_counter()
+                self._correct_world_frame(now_s)
                 self._post_vehicle_state(writer, now_s)
                 if self._riding_out(writer):
                     ticked: set = set()      # the tree waits: nothing it would send gets through
@@ -123,7 +128,7 @@ class Executive:
                 tree_log.write(now_s, tick, duration_s, ticked, bb.changed_keys(previous_board, board))
                 previous_board = board
                 if self.ground_truth is not None:
-                    self.ground_truth.observe(now_s)
+                    self.ground_truth.observe(now_s, writer.get(bb.POSITION_NED))
                     self._score_approach_ends(now_s)
                 if self.progress is not None and tick % 10 == 0:
                     self.progress(self._progress_line(now_s - start_s, writer))
@@ -210,6 +215,15 @@ class Executive:
         self._quiet = riding_out
         return riding_out
 
+    def _correct_world_frame(self, now_s: float) -> None:
+        """Carry the drift filter to ``now_s`` and move the link's world frame with it."""
+        if not self.drift.enabled:
+            return
+        dt_s = 0.0 if self._last_tick_s is None else now_s - self._last_tick_s
+        self._last_tick_s = now_s
+        self.drift.predict(now_s)
+        self.ctx.link.world.offset_ne = self.drift.step_applied(dt_s)
+
     def _post_vehicle_state(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
         link = self.ctx.link
         telemetry = link.telemetry
@@ -226,9 +240,12 @@ class Executive:
     def _post_perception(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
         if self.perception is None:
             return
-        result = self.perception.offer(self.ctx.link.telemetry, now_s, writer.get(bb.LOOK_FOR))
+        prior = self.drift.prior() if self.drift.enabled and self.perception.relocaliser is not None else None
+        result = self.perception.offer(self.ctx.link.telemetry, now_s, writer.get(bb.LOOK_FOR), prior)
         if result is None:
             return
+        if result.drift_fix is not None:
+            self.drift.update(result.drift_fix)
         self.ctx.latest_frame = result.frame
         self.ctx.saw_people(result.frame, result.people_ne, self.perception.intrinsics)
         if result.map_update is not None and self.ctx.obstacle_map is not None:
@@ -277,6 +294,7 @@ class Executive:
             "safety_events": [e for e in self.ctx.events if e["event"] == "safety"],
             "frames_perceived": getattr(self.perception, "frames", 0),
             "vehicle_at_end": self._vehicle_at_end(),
+            "world_frame": self.drift.summary(),
         }
         if self.ground_truth is not None:
             summary.update(self.ground_truth.summary())

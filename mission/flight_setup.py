@@ -12,6 +12,7 @@ from mission.ground_truth import GroundTruth
 from mission.perception_loop import CaptureFn, PerceptionLoop
 from mission.navigation.navigator import Navigator
 from mission.planning import ApproachPlanner
+from mission.relocalise import Relocaliser
 from mission.schema import Mission
 from mission.statuslog import TLOG
 from perception.camera import CameraIntrinsics
@@ -82,7 +83,7 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
                                     confidence_min=mission.perception.confidence_min,
                                     coast_s=mission.perception.coast_s,
                                     match_radius_m=mission.perception.match_radius_m,
-                                    obstacle_map=ctx.obstacle_map)
+                                    obstacle_map=ctx.obstacle_map, relocaliser=_relocaliser(mission, ctx.obstacle_map))
         executive = Executive(ctx, log_dir, perception=perception, ground_truth=ground_truth,
                               progress=progress, max_duration_s=max_duration_s, lockstep=lockstep)
         return executive.run()
@@ -94,3 +95,10 @@ def fly(mission: Mission, url: str, capture: CaptureFn, intrinsics: CameraIntrin
             perception.close()
         ctx.workers.shutdown(wait=False, cancel_futures=True)
         link.close()
+
+
+def _relocaliser(mission: Mission, obstacle_map: ObstacleMap) -> Relocaliser | None:
+    """Matching frames against the survey, for a vehicle whose estimate drifts (none if it does not)."""
+    if mission.vehicle.estimate_drift_mps <= 0:
+        return None
+    return Relocaliser(obstacle_map.origin_ne, obstacle_map.config.resolution_m, obstacle_map.shape)

@@ -60,9 +60,17 @@ class GroundTruth:
     closest_obstacle: dict | None = None
     approach_ends: list[dict] = field(default_factory=list)
     touched: Any = None
+    # how far the executive's world-frame position stood from the truth: largest, and at the end
+    position_error_m: dict[str, float] = field(default_factory=lambda: {"largest": 0.0, "at_end": 0.0})
 
-    def observe(self, t_s: float) -> None:
+    def observe(self, t_s: float, believed_ned: Any = None) -> None:
+        """Score the vehicle at ``t_s``; ``believed_ned`` is where the executive believes it is."""
         vehicle_ned = np.asarray(self.vehicle_ned(), dtype=float)
+        if believed_ned is not None and self.source == "simulator":
+            error_m = horizontal_distance_m(vehicle_ned, np.asarray(believed_ned, dtype=float))
+            if math.isfinite(error_m):
+                self.position_error_m = {"largest": max(self.position_error_m["largest"], round(error_m, 3)),
+                                         "at_end": round(error_m, 3)}
         for name, person_ned in self.people_ned(t_s).items():
             distance_m = horizontal_distance_m(vehicle_ned, person_ned)
             if distance_m < self.closest_m.get(name, math.inf):
@@ -104,5 +112,6 @@ class GroundTruth:
                 "time_s": round(float(contact.time_s), 2), "what": contact.what,
                 "position_ned": [round(float(v), 2) for v in contact.position_ned]},
             "approach_ends": list(self.approach_ends),
+            "position_error_m": dict(self.position_error_m) if self.source == "simulator" else None,
             "ground_truth": self.source,
         }

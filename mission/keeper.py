@@ -108,7 +108,7 @@ def way_out(ctx: MissionContext, position_ne: np.ndarray, person_ne: np.ndarray,
     for turn_deg in (0, 30, -30, 60, -60, 90, -90, 120, -120):
         angle = straight_rad + math.radians(turn_deg)
         candidate = clip_to_fence(person_ne + reach_m * np.array([math.cos(angle), math.sin(angle)]),
-                                  ctx.mission.safety.geofence)
+                                  ctx.geofence)
         if snapshot is not None and not clear_line(snapshot, position_ne, candidate, clearance_m, seen=must_be_seen,
                                                    start_clear_m=float(np.linalg.norm(position_ne - person_ne))):
             continue

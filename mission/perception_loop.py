@@ -19,7 +19,8 @@ from typing import Any, Callable
 import numpy as np
 
 from mission.context import Frame
-from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
+from mission.relocalise import Fix, FramePrior, Relocaliser
+from perception.camera import CameraIntrinsics, CameraMount, CameraPose, camera_pose_from_vehicle
 from perception.obstacle_map import ObstacleMap
 from perception.target import GoalConfig, estimate_goal, select_target
 from perception.tracker import GoalTracker, TrackerConfig
@@ -35,6 +36,10 @@ TRACKING_TIMEOUT_S = 1.5
 # A new track is only "tracking" after this many frames agree: one stray box is not a person.
 CONFIRM_FRAMES = 3
 CONFIRM_GATE_M = 0.6         # each confirming detection this near the track (a walker moves 0.3 m a frame)
+# A live track is moved only by detections near it. Someone else near the site takes the track
+# over only after this many frames in a row show them and nobody near the track (the person was
+# lost without the track noticing), so one false box cannot drag the goal metres away.
+TAKEOVER_FRAMES = 4
 # While the person is hidden the filter's uncertainty grows; allow it to grow this far before
 # the track counts as lost, so the coast time (not the covariance) bounds the coast.
 COAST_MAX_STD_M = 5.0
@@ -56,6 +61,12 @@ class Capture:
 CaptureFn = Callable[[Any, float], Capture]
 
 
+def _autopilot_pose(pose: CameraPose, prior: FramePrior | None) -> CameraPose:
+    if prior is None or not np.any(prior.applied_ne):
+        return pose
+    return replace(pose, position_ned=np.asarray(pose.position_ned, dtype=float) + [*prior.applied_ne, 0.0])
+
+
 def frame_blind(frame: Frame | None) -> bool:
     """No frame yet, a depth image with no valid pixel, or (a camera without depth) a black image."""
     if frame is None:
@@ -72,16 +83,19 @@ class PerceptionResult:
     detections: int
     people_ne: list[list[float]] = field(default_factory=list)   # where everyone detected stands
     map_update: Any = None        # perception.obstacle_map.MapUpdate: what the frame's depth shows
+    drift_fix: Fix | None = None  # what the frame's depth says of the estimate's drift
 
 
 class PerceptionLoop:
     def __init__(self, capture: CaptureFn, detector: Any, intrinsics: CameraIntrinsics, *,
                  mount: CameraMount = DEFAULT_MOUNT, confidence_min: float = 0.4,
                  coast_s: float = 8.0, match_radius_m: float = 4.0,
-                 frame_rate_hz: float = FRAME_RATE_HZ, obstacle_map: ObstacleMap | None = None) -> None:
+                 frame_rate_hz: float = FRAME_RATE_HZ, obstacle_map: ObstacleMap | None = None,
+                 relocaliser: Relocaliser | None = None) -> None:
         self.capture = capture
         self.detector = detector
         self.obstacle_map = obstacle_map
+        self.relocaliser = relocaliser
         self.intrinsics = intrinsics
         self.mount = mount
         self.confidence_min = confidence_min
@@ -93,6 +107,7 @@ class PerceptionLoop:
         self.trackers: dict[str, GoalTracker] = {}
         self.last_seen_s: dict[str, float] = {}
         self.confirmations: dict[str, int] = {}    # role -> frames that agreed since the track started
+        self.strays: dict[str, int] = {}           # role -> frames in a row with someone else only
         self.detections_ne: dict[str, tuple[float, list[float]]] = {}  # role -> (time, goal) the filter last took
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
         self._future: Future | None = None
@@ -100,9 +115,11 @@ class PerceptionLoop:
         self._next_frame_s: float | None = None
         self.frames = 0
 
-    def offer(self, telemetry: Any, t_s: float, look_for: dict | None) -> PerceptionResult | None:
+    def offer(self, telemetry: Any, t_s: float, look_for: dict | None,
+              prior: FramePrior | None = None) -> PerceptionResult | None:
         """Collect the last frame's result if its work is done, and take a new frame if one is
-        due at ``t_s`` (vehicle time) and the worker is free."""
+        due at ``t_s`` (vehicle time) and the worker is free. ``telemetry`` is in the world frame;
+        ``prior`` says how it was corrected from the autopilot's (None: it was not)."""
         result = None
         if self._future is not None:
             if not self._future.done():
@@ -119,7 +136,8 @@ class PerceptionLoop:
             # The next frame is due a period on; frames missed while the worker was busy are skipped.
             missed = max(0, int((t_s - self._next_frame_s) / self.frame_period_s + FRAME_TIME_SLACK_S))
             self._next_frame_s += (missed + 1) * self.frame_period_s
-            self._future = self._worker.submit(self._perceive, telemetry, t_s, dict(look_for) if look_for else None)
+            self._future = self._worker.submit(self._perceive, telemetry, t_s, dict(look_for) if look_for else None,
+                                               prior)
         return result
 
     def finish(self) -> None:
@@ -130,10 +148,13 @@ class PerceptionLoop:
     def close(self) -> None:
         self._worker.shutdown(wait=True, cancel_futures=True)
 
-    def _perceive(self, telemetry: Any, t_s: float, look_for: dict | None) -> PerceptionResult:
+    def _perceive(self, telemetry: Any, t_s: float, look_for: dict | None,
+                  prior: FramePrior | None) -> PerceptionResult:
         pose = camera_pose_from_vehicle(telemetry.position_ned, telemetry.roll_rad, telemetry.pitch_rad,
                                         telemetry.yaw_rad, self.mount)
-        shot = self.capture(pose, t_s)
+        # The camera is asked for the frame at the autopilot's own pose (a simulator renders from
+        # there plus its estimate's error); everything the frame shows is placed at the world pose.
+        shot = self.capture(_autopilot_pose(pose, prior), t_s)
         if shot.people is not None and hasattr(self.detector, "set_ground_truth"):
             self.detector.set_ground_truth(shot.people)
         frame = Frame(shot.rgb, shot.depth_m, pose, t_s)
@@ -148,8 +169,12 @@ class PerceptionLoop:
         # what the depth shows of the way ahead, worked out here; the tick folds it into the map
         map_update = (self.obstacle_map.observe(frame.depth_m, self.intrinsics, pose, t_s)
                       if self.obstacle_map is not None and frame.depth_m is not None and not frame_blind(frame) else None)
+        drift_fix = None
+        if map_update is not None and self.obstacle_map is not None and self.relocaliser is not None and prior is not None:
+            drift_fix = self.relocaliser.observe(self.obstacle_map.centres_of_flat(map_update.top_cells),
+                                                 people_ne, prior, t_s)
         return PerceptionResult(frame, {role: self._target_state(role, t_s) for role in self.trackers},
-                                len(detections), people_ne, map_update)
+                                len(detections), people_ne, map_update, drift_fix)
 
     def _track(self, look_for: dict, detections: list, frame: Frame) -> None:
         role = look_for["role"]
@@ -163,10 +188,18 @@ class PerceptionLoop:
         estimate = select_target(detections, frame.depth_m, self.intrinsics, frame.pose,
                                  expected_ned=near_ned, track_ne=track_ne, config=config)
         if estimate is None:
+            self.strays[role] = 0
             if live:  # a lost track keeps its last estimate: extrapolating it on would only run away
                 tracker.predict(frame.time_s)
             return
         unconfirmed = live and self.confirmations.get(role, 0) < CONFIRM_FRAMES
+        if live and not unconfirmed and estimate.selected_by != "track":
+            self.strays[role] = self.strays.get(role, 0) + 1
+            if self.strays[role] < TAKEOVER_FRAMES:
+                tracker.predict(frame.time_s)
+                return
+            tracker = self.trackers[role] = GoalTracker(self.tracker_config)
+        self.strays[role] = 0
         if unconfirmed and (estimate.selected_by != "track"
                             or float(np.linalg.norm(estimate.goal_ne - np.asarray(track_ne))) > CONFIRM_GATE_M):
             # Nobody near the unconfirmed track: what started it did not come back. Start again

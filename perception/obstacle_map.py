@@ -224,6 +224,11 @@ class ObstacleMap:
 
     # --- cells ------------------------------------------------------------------------------------
 
+    def centres_of_flat(self, flat_cells: np.ndarray) -> np.ndarray:
+        """The centres (K×2 north, east) of the distinct cells among ``flat_cells``."""
+        rows, cols = np.divmod(np.unique(np.asarray(flat_cells, dtype=np.int64)), self.shape[1])
+        return self.origin_ne + (np.column_stack([rows, cols]).astype(float) + 0.5) * self.config.resolution_m
+
     def _flat_with_mask(self, points_ne: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         cells = np.floor((np.asarray(points_ne, dtype=float).reshape(-1, 2) - self.origin_ne)
                          / self.config.resolution_m).astype(np.int64)

@@ -211,7 +211,7 @@ class ApproachTarget(MissionBehaviour):
             return          # held for a fresh sighting or a blind camera: the next plan flies
         # planned from where the vehicle was: fly on from where it is now, inside the geofence
         waypoints_ned = path_inside_fence(continue_from(self.position_ned(), plan.waypoints_ned[1:]), goal_ned,
-                                          self.standoff_m + STANDOFF_MARGIN_M, self.ctx.mission.safety.geofence)
+                                          self.standoff_m + STANDOFF_MARGIN_M, self.ctx.geofence)
         # someone at (or past) the fence line: the stand-off circle lies outside it, the path ends short
         self.fence_limited = (horizontal_distance_m(waypoints_ned[-1], goal_ned)
                               > self.standoff_m + STANDOFF_MARGIN_M + STANDOFF_TOLERANCE_M / 2)

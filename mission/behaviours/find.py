@@ -95,7 +95,7 @@ class CoastToLastKnownGoal(MissionBehaviour):
             return Status.FAILURE
         goal_ned = np.asarray(target["goal_ned"], dtype=float)
         keep_m = self.standoff_m + max(COAST_MARGIN_M, 2.0 * spread_m(target))
-        aim_ned = standoff_point_inside(goal_ned, self.position_ned(), keep_m, self.ctx.mission.safety.geofence)
+        aim_ned = standoff_point_inside(goal_ned, self.position_ned(), keep_m, self.ctx.geofence)
         leg = Leg((float(aim_ned[0]), float(aim_ned[1])), f"last known {self.role}", COAST_TOLERANCE_M,
                   ((float(goal_ned[0]), float(goal_ned[1]), keep_m - 0.1),))
         if not self.begun:
@@ -191,7 +191,8 @@ class ExpandingSquare(MissionBehaviour):
         self.skipped = 0
 
     def initialise(self) -> None:
-        self.corners_ne = clip_to_fence(square_pattern_ne(self.site_ne, self.spacing_m, self.legs), self.fence)
+        self.corners_ne = clip_to_fence(square_pattern_ne(self.site_ne, self.spacing_m, self.legs),
+                                        self.ctx.fence_in_world(self.fence))
         self.leg = 0
         self.skipped = 0
         self._begin_leg()

@@ -101,7 +101,8 @@ class InsideGeofence(SafetyGuard):
 
     def problem(self) -> str | None:
         position_ned = self.position_ned()
-        if self.fence.contains(position_ned):
+        fence = self.ctx.fence_in_world(self.fence)
+        if fence is not None and fence.contains(position_ned):
             return None
         north, east, down = position_ned
         return f"left the geofence at north {north:.2f} m, east {east:.2f} m, altitude {-down:.2f} m"

@@ -87,7 +87,7 @@ class FlyTo(MissionBehaviour):
 
     def initialise(self) -> None:
         points_ne = np.array([*self.via_ne, self.site_ne], dtype=float).reshape(-1, 2)
-        self.points_ne = list(clip_to_fence(points_ne, self.ctx.mission.safety.geofence))
+        self.points_ne = list(clip_to_fence(points_ne, self.ctx.geofence))
         self.leg = 0
         self._begin_leg()
 
@@ -142,7 +142,7 @@ class ReturnHome(MissionBehaviour):
         home_ne = home_ned[:2] if home_ned is not None else self.ctx.mission.sites_ne.get("home")
         if home_ne is None:
             return
-        home_ne = clip_to_fence(np.asarray(home_ne, dtype=float), self.ctx.mission.safety.geofence)
+        home_ne = clip_to_fence(np.asarray(home_ne, dtype=float), self.ctx.geofence)
         self.ctx.navigator.begin(Leg((float(home_ne[0]), float(home_ne[1])), "home", HOME_TOLERANCE_M))
 
     def _flying_guided(self) -> bool:
@@ -191,7 +191,7 @@ class Hold(MissionBehaviour):
         self.ctx.stop_flying()
         if self.fence is not None and self.read(bb.ARMED, False):
             position_ned = self.position_ned()
-            inside_ned = clip_to_fence(position_ned, self.fence)
+            inside_ned = clip_to_fence(position_ned, self.ctx.fence_in_world(self.fence))
             if not np.allclose(inside_ned, position_ned):
                 self.ctx.link.send_position_target_ned(inside_ned)
 

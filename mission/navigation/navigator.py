@@ -236,7 +236,7 @@ class Navigator:
             return
         push_m = self.disturbance_m
         keep = KeepOut(self.clearance_m + push_m, ctx.mission.safety.standoff_m + PERSON_MARGIN_M + push_m,
-                       ctx.mission.safety.geofence,
+                       ctx.geofence,
                        tuple((float(ne[0]), float(ne[1])) for ne in ctx.people_near_ne(now_s)), self.active_leg.avoid_ne,
                        hard_clearance_m=self.hard_clearance_m + push_m,
                        person_hard_m=ctx.mission.safety.standoff_m + push_m,
