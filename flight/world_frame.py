@@ -8,6 +8,10 @@ against what it saw earlier) sets :attr:`WorldFrame.offset_ne`, and the link the
 position in the world frame and turns every position target back into the autopilot's frame, so
 nothing above the link needs to know the two differ.
 
+Home is a point the autopilot recorded in its frame as it was then (at arming, or when a ground
+station set it): it is carried into the world frame with the offset of the moment it was first
+reported, not today's, since the world point it names has not moved.
+
 The offset is horizontal only: height comes from the barometer and the rangefinder, which do
 not walk off the way a horizontal estimate does.
 """
@@ -28,6 +32,7 @@ class WorldFrame:
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._offset_ne = np.zeros(2)
+        self._home: tuple[tuple[float, ...], np.ndarray] | None = None   # (as reported, in the world)
 
     @property
     def offset_ne(self) -> np.ndarray:
@@ -45,11 +50,20 @@ class WorldFrame:
     def to_world(self, telemetry: Telemetry) -> Telemetry:
         """``telemetry`` with its positions (the vehicle's, home's) in the world frame."""
         offset = self.offset_ne
-        if not offset.any():
+        home_ned = self._home_in_world(telemetry.home_ned, offset)
+        if not offset.any() and home_ned is telemetry.home_ned:
             return telemetry
-        home = telemetry.home_ned
         return dataclasses.replace(telemetry, position_ned=_frozen(_shifted(telemetry.position_ned, -offset)),
-                                   home_ned=None if home is None else _frozen(_shifted(home, -offset)))
+                                   home_ned=home_ned)
+
+    def _home_in_world(self, home_ned: np.ndarray | None, offset_ne: np.ndarray) -> np.ndarray | None:
+        if home_ned is None:
+            return None
+        reported = tuple(float(v) for v in home_ned)
+        with self._lock:
+            if self._home is None or self._home[0] != reported:
+                self._home = (reported, home_ned if not offset_ne.any() else _frozen(_shifted(home_ned, -offset_ne)))
+            return self._home[1]
 
     def to_autopilot(self, position_ned: Sequence[float] | np.ndarray) -> np.ndarray:
         """A world-frame position as the autopilot's frame has it (what a position target carries)."""

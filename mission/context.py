@@ -121,6 +121,9 @@ class MissionContext:
     # the autopilot's FS_GCS_TIMEOUT. Until then: not at all.
     link_ride_out_s: float = 0.0
     link_resumed_s: float = -1.0   # when the link last came back from a quiet spell
+    # The autopilot's EKF takes the companion's position fixes (VISO_TYPE, EK3_SRC1_POSXY 6): the
+    # drift is corrected in the autopilot itself (mission.relocalise). Read by the preflight check.
+    external_nav: bool = False
     # where a reflex (mission.keeper) last sent the vehicle, and when: what holds a point moves its
     # point there rather than pull the vehicle back into what it was kept from
     reflex_ned: np.ndarray | None = None

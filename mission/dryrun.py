@@ -63,12 +63,15 @@ def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     """
     rtl_alt_m = min(RTL_ALT_M, ceiling_m - CEILING_CLEARANCE_M)
     gcs_timeout_s = GCS_TIMEOUT_S
+    # a vehicle whose estimate drifts flies as a GPS-denied copter does: its EKF takes the
+    # companion's position fixes (mission.relocalise)
+    external_nav = {"VISO_TYPE": 1, "EK3_SRC1_POSXY": 6} if mission.vehicle.estimate_drift_mps > 0 else {}
     # the GCS failsafe flies back along the way the vehicle came (SmartRTL, every half metre),
     # not RTL's straight line at RTL_ALT through whatever stands in it and over people
     return {"FS_GCS_ENABLE": 3, "SRTL_ACCURACY": SMART_RTL_ACCURACY_M,
             "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
             "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
-            "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission)}
+            "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission), **external_nav}
 
 
 def autopilot_speed_cms(mission: Mission) -> int:

@@ -32,7 +32,7 @@ from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
 from mission.ground_truth import GroundTruth
 from mission.keeper import StandoffKeeper
-from mission.relocalise import DriftFilter
+from mission.relocalise import DriftFilter, Fix
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
@@ -222,7 +222,21 @@ class Executive:
         dt_s = 0.0 if self._last_tick_s is None else now_s - self._last_tick_s
         self._last_tick_s = now_s
         self.drift.predict(now_s)
-        self.ctx.link.world.offset_ne = self.drift.step_applied(dt_s)
+        if not self.ctx.external_nav:    # the autopilot corrects itself otherwise
+            self.ctx.link.world.offset_ne = self.drift.step_applied(dt_s)
+
+    def _take_fix(self, fix: Fix) -> None:
+        """A frame's measurement of the drift: to the autopilot's EKF where it takes one, else
+        into the drift filter that moves the world frame (mission.relocalise)."""
+        if not self.ctx.external_nav:
+            self.drift.update(fix)
+            return
+        here_ned = np.asarray(self.ctx.link.telemetry.position_ned, dtype=float)
+        correction_ne = self.drift.fed(fix)
+        try:
+            self.ctx.link.send_vision_position(here_ned - [*correction_ne, 0.0], fix.covariance_ne)
+        except Exception as error:     # a fix lost is a fix lost: the next frame brings another
+            log.warning("could not send the position fix: %s", error)
 
     def _post_vehicle_state(self, writer: py_trees.blackboard.Client, now_s: float) -> None:
         link = self.ctx.link
@@ -245,7 +259,7 @@ class Executive:
         if result is None:
             return
         if result.drift_fix is not None:
-            self.drift.update(result.drift_fix)
+            self._take_fix(result.drift_fix)
         self.ctx.latest_frame = result.frame
         self.ctx.saw_people(result.frame, result.people_ne, self.perception.intrinsics)
         if result.map_update is not None and self.ctx.obstacle_map is not None:
@@ -294,7 +308,7 @@ class Executive:
             "safety_events": [e for e in self.ctx.events if e["event"] == "safety"],
             "frames_perceived": getattr(self.perception, "frames", 0),
             "vehicle_at_end": self._vehicle_at_end(),
-            "world_frame": self.drift.summary(),
+            "world_frame": {**self.drift.summary(), "corrected_by_autopilot": bool(self.ctx.external_nav)},
         }
         if self.ground_truth is not None:
             summary.update(self.ground_truth.summary())

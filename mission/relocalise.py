@@ -9,9 +9,16 @@ somewhere in a wall. Two parts put it right:
   against the reference survey (:mod:`perception.scan_match`), and frames taken while the frame
   was known well are added to it. Its :class:`Fix` is a measurement of the offset.
 - :class:`DriftFilter`, on the tick: a Kalman filter on the offset and the rate it drifts at, fed
-  the fixes; between fixes it predicts on the rate. It moves the link's world frame
-  (:class:`flight.world_frame.WorldFrame`) toward its estimate at no more than
-  ``MAX_SHIFT_RATE_MPS``, so a correction never jerks the vehicle.
+  the fixes; between fixes it predicts on the rate.
+
+Where the fix goes depends on the autopilot. One whose EKF takes external navigation (ArduPilot
+with ``VISO_TYPE`` 1 and ``EK3_SRC1_POSXY`` 6, as on a GPS-denied copter) is sent each fix as a
+VISION_POSITION_ESTIMATE and corrects its own estimate: its frame, its fence, its RTL and its
+log all come back onto the world. Any other has the correction kept on the companion: the
+filter moves the link's world frame (:class:`flight.world_frame.WorldFrame`) toward its estimate
+at no more than ``MAX_SHIFT_RATE_MPS`` (a correction never jerks the vehicle), and the geofence
+is kept in both frames (:meth:`mission.context.MissionContext.fence_in_world`), since the
+autopilot's own fence still goes by its estimate.
 
 The filter starts at zero offset: the autopilot's origin is where the world frame was set at boot.
 A camera without depth, a featureless field, or a drift of zero in the mission leave it there.
@@ -34,6 +41,7 @@ MAX_WINDOW_M = 2.5
 # The drift rate itself wanders: it may change by about its own size over this long
 RATE_CHANGE_S = 120.0
 OFFSET_NOISE_MPS = 0.005      # and the offset wanders this much beside it (per √s)
+UNTAKEN_SHARE = 0.5           # of a correction sent to the autopilot, this much may not have been taken
 
 
 @dataclass(frozen=True)
@@ -139,6 +147,18 @@ class DriftFilter:
         self.P = (np.eye(4) - K @ H) @ self.P
         self.P = 0.5 * (self.P + self.P.T)
         self.fixes += 1
+
+    def fed(self, fix: Fix) -> np.ndarray:
+        """Fold in a fix that goes to the autopilot's EKF: returns the correction to send (the
+        offset's estimate beyond the applied one). The EKF corrects its estimate by it, so the
+        offset is taken back to the applied one; how much of it the EKF took is not known,
+        which ``UNTAKEN_SHARE`` of it adds to the uncertainty. The drift rate stays: the EKF
+        is corrected, its drift is not."""
+        self.update(fix)
+        correction_ne = self.x[:2] - self.applied_ne
+        self.x[:2] = self.applied_ne
+        self.P[:2, :2] += np.outer(correction_ne, correction_ne) * UNTAKEN_SHARE ** 2
+        return correction_ne
 
     def prior(self) -> FramePrior:
         return FramePrior(self.applied_ne.copy(), self.x[:2].copy(), self.P[:2, :2].copy())

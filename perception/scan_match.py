@@ -24,7 +24,7 @@ from scipy.ndimage import distance_transform_edt
 FIELD_SIGMA_M = 0.1          # the likelihood field's width: the map's resolution
 MIN_MATCHED_POINTS = 40      # fewer points on the reference than this say nothing
 MIN_SCORE = 0.5              # the best shift puts at least this mean likelihood on the points
-NEAR_BEST = 0.1              # shifts scoring within this fraction of the best spread the estimate
+NEAR_BEST = 0.05             # shifts scoring within about this fraction of the best spread the estimate
 MAX_POINTS = 600             # a frame's points are thinned to this many (evenly)
 SEEN_TWICE = 2               # a cell is reference once this many frames saw it standing
 

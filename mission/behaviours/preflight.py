@@ -12,11 +12,13 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 
 from py_trees.common import Status
 
+from flight.errors import CommandRejected, CommandTimeout
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.context import MissionContext
 
 SERVO_FUNCTION_GRIPPER = 28
+EXTNAV_SOURCE = 6             # EK3_SRC1_POSXY: ExternalNav
 SERVO_OUTPUTS = 16
 # RTL climbs to RTL_ALT; indoors it must stay this far under the ceiling.
 CEILING_CLEARANCE_M = 0.3
@@ -77,6 +79,8 @@ class PreflightCheck(MissionBehaviour):
         else:
             problems += self._ride_out(link.get_param("FS_GCS_TIMEOUT"))
         problems += _return_speed(link, mission.safety.max_speed_mps)
+        if mission.vehicle.estimate_drift_mps > 0:
+            self.ctx.external_nav = _takes_external_nav(link)
         fence = mission.safety.geofence
         if fence is not None:
             rtl_alt_m = link.get_param("RTL_ALT") / 100.0
@@ -137,3 +141,12 @@ def _has_gripper_output(link) -> bool:
         return any(future.result() for future in as_completed(futures))
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _takes_external_nav(link) -> bool:
+    """Whether the autopilot's EKF fuses a companion's position (ArduPilot: ``VISO_TYPE`` set and
+    ``EK3_SRC1_POSXY`` 6, ExternalNav). An autopilot without those parameters does not."""
+    try:
+        return link.get_param("VISO_TYPE") > 0 and int(link.get_param("EK3_SRC1_POSXY")) == EXTNAV_SOURCE
+    except (CommandTimeout, CommandRejected):
+        return False

@@ -20,6 +20,7 @@ GRIPPER_SERVO = 8
 SERVO_FUNCTION_GRIPPER = 28
 GRIPPER_PWM = {"GRIP_GRAB": 1900, "GRIP_RELEASE": 1100, "GRIP_NEUTRAL": 1500}
 STREAM_RATES_HZ = {"POSITION": 10, "EXTRA1": 10, "EXTRA2": 10, "EXTRA3": 2, "EXT_STAT": 2, "RC_CHAN": 2}
+EXTERNAL_NAV_PARAMS = ("VISO_TYPE", "EK3_SRC1_POSXY")
 DEFAULT_CEILING_M = 5.0      # a mission without a world or a fence: a hall's
 
 
@@ -41,8 +42,15 @@ def mission_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> 
            "GRIP_ENABLE": "the gripper the grip steps use",
            "BATT_CAPACITY": "mAh of the pack the battery guard counts on",
            "WPNAV_SPEED": f"cm/s: under safety.max_speed_mps {mission.safety.max_speed_mps:g} m/s, with room for wind",
-           "RTL_SPEED": "cm/s: the autopilot's own return as slow"}
-    rows = [(name, float(value), why.get(name, "")) for name, value in sitl_params(mission, ceiling_m).items()]
+           "RTL_SPEED": "cm/s: the autopilot's own return as slow",
+           "VISO_TYPE": "the EKF takes the executive's position fixes (VISION_POSITION_ESTIMATE) ...",
+           "EK3_SRC1_POSXY": "... as its horizontal position source (ExternalNav): a drifting estimate is corrected"}
+    params = sitl_params(mission, ceiling_m)
+    if target == "ardupilot":
+        # ArduPilot's SITL flies on its simulated GPS, which does not drift; as an ExternalNav
+        # source the fixes would have to stream without a gap, which a camera's view cannot promise
+        params = {name: value for name, value in params.items() if name not in EXTERNAL_NAV_PARAMS}
+    rows = [(name, float(value), why.get(name, "")) for name, value in params.items()]
     if target == "ardupilot":
         rows += [("GRIP_TYPE", 1, "a servo gripper"),
                  (f"SERVO{GRIPPER_SERVO}_FUNCTION", SERVO_FUNCTION_GRIPPER, "the gripper on servo 8"),

@@ -98,6 +98,10 @@ class InboundHandler:
             position = (here[0] + position[0], here[1] + position[1], here[2] + position[2])
         self._apply_target(msg.type_mask, position, velocity, msg.yaw, msg.yaw_rate)
 
+    def _on_vision_position_estimate(self, msg: Any) -> None:
+        # ArduPilot takes x, y as a position in its local frame (VISO_TYPE 1, MAVLink)
+        self._ap.vehicle.fuse_external_position(float(msg.x), float(msg.y))
+
     def _on_set_position_target_global_int(self, msg: Any) -> None:
         if not self._for_us(msg):
             return
@@ -191,6 +195,7 @@ class InboundHandler:
         "SET_MODE": _on_set_mode,
         "SET_POSITION_TARGET_LOCAL_NED": _on_set_position_target_local_ned,
         "SET_POSITION_TARGET_GLOBAL_INT": _on_set_position_target_global_int,
+        "VISION_POSITION_ESTIMATE": _on_vision_position_estimate,
         "PARAM_REQUEST_LIST": _on_param_request_list,
         "PARAM_REQUEST_READ": _on_param_request_read,
         "PARAM_SET": _on_param_set,

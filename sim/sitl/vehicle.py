@@ -23,6 +23,11 @@ SEV_CRITICAL, SEV_WARNING, SEV_INFO = 2, 4, 6
 LAND_DETECT_S = 1.0            # ArduCopter's land detector trigger time
 LAND_DISARM_S = 2.0            # reference: "SIM Hit ground" 102.37 s -> "Disarming motors" 104.47 s
 PREARM_REPORT_S = 30.0         # ArduCopter repeats failing pre-arm checks every 30 s
+EXTNAV_SOURCE = 6              # EK3_SRC1_POSXY: ExternalNav (VISION_POSITION_ESTIMATE, ODOMETRY)
+# How far one external fix pulls the estimate: EKF3 weighs a fix (EK3_EXTNAV_NOISE, 0.1 m by
+# default) against its own position variance, which a drifting flow or inertial solution has
+# grown to about the same by the next fix half a second later.
+EXTERNAL_NAV_GAIN = 0.5
 # FS_GCS_ENABLE -> (mode, the fallback when it cannot be entered): 3 "SmartRTL or RTL", 4
 # "SmartRTL or Land"; 6 (Auto DO_LAND_START) needs a mission, so its RTL fallback.
 _GCS_FS_ACTION = {1: (modes.RTL, modes.LAND), 2: (modes.RTL, modes.LAND), 3: (modes.SMART_RTL, modes.RTL),
@@ -78,6 +83,18 @@ class Vehicle:
 
     def velocity(self) -> tuple[float, float, float]:
         return self.body.vn, self.body.ve, self.body.vd
+
+    def fuse_external_position(self, north_m: float, east_m: float) -> bool:
+        """A companion's position fix (VISION_POSITION_ESTIMATE), where the EKF takes one: with
+        ``VISO_TYPE`` set and external navigation its horizontal position source
+        (``EK3_SRC1_POSXY`` 6), the estimate moves ``EXTERNAL_NAV_GAIN`` of the way to the fix.
+        Returns whether it was fused."""
+        if self.params["VISO_TYPE"] == 0 or int(self.params["EK3_SRC1_POSXY"]) != EXTNAV_SOURCE:
+            return False
+        estimate = self.est_position()
+        self.est_offset[0] += EXTERNAL_NAV_GAIN * (north_m - estimate[0])
+        self.est_offset[1] += EXTERNAL_NAV_GAIN * (east_m - estimate[1])
+        return True
 
     def yaw(self) -> float:
         return self.body.yaw

@@ -1,0 +1,179 @@
+"""The world frame against a drifting estimate: the scan match, the drift filter, the link's
+frame and the fence kept in both frames."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from flight.telemetry import TelemetryCache
+from flight.world_frame import WorldFrame
+from mission.context import MissionContext
+from mission.relocalise import MAX_SHIFT_RATE_MPS, DriftFilter, Fix, FramePrior, Relocaliser
+from mission.schema import Geofence
+from perception.scan_match import ReferenceMap
+
+RESOLUTION_M = 0.1
+ORIGIN_NE = np.array([-5.0, -5.0])
+SHAPE = (100, 100)
+
+
+def _scene_ne() -> np.ndarray:
+    """Standing points of a small yard: an L of walls and a crate (every 5 cm)."""
+    wall_north = np.column_stack([np.full(80, 3.0), np.linspace(-3.0, 1.0, 80)])
+    wall_east = np.column_stack([np.linspace(-2.0, 3.0, 100), np.full(100, 1.0)])
+    crate = np.array([[x, y] for x in np.linspace(-1.5, -1.0, 10) for y in np.linspace(-2.5, -2.0, 10)])
+    return np.vstack([wall_north, wall_east, crate])
+
+
+def _surveyed(points_ne: np.ndarray) -> ReferenceMap:
+    reference = ReferenceMap(ORIGIN_NE, RESOLUTION_M, SHAPE)
+    cells = reference.cells_of(points_ne)
+    reference.insert(cells)
+    reference.insert(cells)     # seen in two frames: reference
+    return reference
+
+
+def test_the_match_finds_the_shift_a_drift_put_on_the_points():
+    reference = _surveyed(_scene_ne())
+    drift_ne = np.array([0.3, -0.2])
+    fix = reference.match(reference.cells_of(_scene_ne() + drift_ne), window_m=0.8)
+    assert fix is not None
+    np.testing.assert_allclose(fix.shift_ne, drift_ne, atol=0.11)
+    assert np.sqrt(np.max(np.linalg.eigvalsh(fix.covariance_ne))) < 0.15
+
+
+def test_one_wall_pins_the_shift_across_it_and_leaves_it_loose_along_it():
+    wall = np.column_stack([np.full(120, 3.0), np.linspace(-4.0, 4.0, 120)])   # runs east-west
+    reference = _surveyed(wall)
+    fix = reference.match(reference.cells_of(wall + [0.2, 0.0]), window_m=0.8)
+    assert fix is not None
+    assert fix.shift_ne[0] == pytest.approx(0.2, abs=0.11)
+    assert fix.covariance_ne[1, 1] > 9 * fix.covariance_ne[0, 0]   # along the wall: unknown
+
+
+def test_points_off_the_survey_give_no_fix():
+    reference = _surveyed(_scene_ne())
+    elsewhere = np.column_stack([np.full(100, -4.0), np.linspace(-4.0, 4.0, 100)])
+    assert reference.match(reference.cells_of(elsewhere), window_m=0.8) is None
+    assert ReferenceMap(ORIGIN_NE, RESOLUTION_M, SHAPE).match(reference.cells_of(_scene_ne()), 0.8) is None
+
+
+def test_a_shift_beyond_the_window_is_not_taken_for_one_inside_it():
+    reference = _surveyed(_scene_ne())
+    fix = reference.match(reference.cells_of(_scene_ne() + [0.9, 0.0]), window_m=0.5)
+    assert fix is None
+
+
+def test_the_relocaliser_measures_the_offset_and_refuses_an_implausible_one():
+    relocaliser = Relocaliser(ORIGIN_NE, RESOLUTION_M, SHAPE)
+    scene = _scene_ne()
+    known = FramePrior(np.zeros(2), np.zeros(2), np.eye(2) * 1e-4)
+    for t_s in (0.0, 0.5):        # the first frames, frame known well: surveyed
+        relocaliser.observe(scene, [], known, t_s)
+    assert relocaliser.reference.cells > 0
+    # later, the estimate has drifted 0.4 m north: the points come out 0.4 m north
+    later = FramePrior(np.zeros(2), np.array([0.3, 0.0]), np.eye(2) * 0.04)
+    fix = relocaliser.observe(scene + [0.4, 0.0], [], later, 20.0)
+    assert fix is not None
+    np.testing.assert_allclose(fix.offset_ne, [0.4, 0.0], atol=0.11)
+    # the same shift against a prior sure (to 3 cm) that the drift went east is an outlier
+    certain = FramePrior(np.zeros(2), np.array([0.0, 0.3]), np.eye(2) * 1e-3)
+    assert relocaliser.observe(scene + [0.4, 0.0], [], certain, 20.5) is None
+    assert relocaliser.rejected == 1
+
+
+def test_points_near_a_person_are_not_matched_or_surveyed():
+    relocaliser = Relocaliser(ORIGIN_NE, RESOLUTION_M, SHAPE)
+    person = np.array([[0.0, -3.0]])
+    body = person + np.array([[dx, dy] for dx in np.linspace(-0.2, 0.2, 5) for dy in np.linspace(-0.2, 0.2, 5)])
+    known = FramePrior(np.zeros(2), np.zeros(2), np.eye(2) * 1e-4)
+    relocaliser.observe(np.vstack([_scene_ne(), body]), person.tolist(), known, 0.0)
+    relocaliser.observe(np.vstack([_scene_ne(), body]), person.tolist(), known, 0.5)
+    field = relocaliser.reference.field()
+    row, col = ((person[0] - ORIGIN_NE) / RESOLUTION_M).astype(int)
+    assert field[row, col] < 0.1
+
+
+def test_the_filter_learns_a_steady_drift_and_predicts_it_between_fixes():
+    rate_ne = np.array([0.02, -0.01])
+    drift = DriftFilter(0.02)
+    for step in range(1, 121):          # a fix a second for two minutes
+        t_s = float(step)
+        drift.predict(t_s)
+        drift.update(Fix(t_s, rate_ne * t_s, np.eye(2) * 0.01, 0.9))
+    np.testing.assert_allclose(drift.x[2:], rate_ne, atol=0.004)
+    drift.predict(150.0)                # thirty seconds without a fix
+    np.testing.assert_allclose(drift.x[:2], rate_ne * 150.0, atol=0.15)
+
+
+def test_the_applied_offset_moves_gently():
+    drift = DriftFilter(0.02)
+    drift.x[:2] = [1.0, 0.0]
+    applied = drift.step_applied(1.0)
+    assert np.linalg.norm(applied) == pytest.approx(MAX_SHIFT_RATE_MPS)
+    for _ in range(20):
+        applied = drift.step_applied(1.0)
+    np.testing.assert_allclose(applied, [1.0, 0.0])
+
+
+def test_no_drift_means_no_correction():
+    assert not DriftFilter(0.0).enabled
+
+
+def test_the_link_frame_reports_world_positions_and_sends_autopilot_ones():
+    frame = WorldFrame()
+    telemetry = TelemetryCache().snapshot()
+    telemetry = type(telemetry)(**{**telemetry.__dict__, "position_ned": np.array([5.0, 2.0, -1.5]),
+                                   "home_ned": np.array([0.0, 0.0, 0.0])})
+    assert frame.to_world(telemetry) is telemetry      # home recorded with no offset
+    frame.offset_ne = [1.0, -0.5]        # the estimate has walked 1 m north, 0.5 m west
+    world = frame.to_world(telemetry)
+    np.testing.assert_allclose(world.position_ned, [4.0, 2.5, -1.5])
+    np.testing.assert_allclose(world.home_ned, [0.0, 0.0, 0.0])     # the point home names stays put
+    moved = type(telemetry)(**{**telemetry.__dict__, "home_ned": np.array([2.0, 0.0, 0.0])})
+    np.testing.assert_allclose(frame.to_world(moved).home_ned, [1.0, 0.5, 0.0])   # set now: today's offset
+    np.testing.assert_allclose(frame.to_autopilot(world.position_ned), telemetry.position_ned)
+    with pytest.raises(ValueError):
+        frame.offset_ne = [np.nan, 0.0]
+
+
+class _Link:
+    def __init__(self) -> None:
+        self.world = WorldFrame()
+
+
+def test_the_fence_holds_in_both_frames():
+    fence = Geofence(-2.0, 28.0, -10.0, 10.0, 6.0)
+    ctx = MissionContext(SimpleNamespace(safety=SimpleNamespace(geofence=fence)))
+    ctx.link = _Link()
+    assert ctx.fence_in_world(fence) == fence
+    ctx.link.world.offset_ne = [0.0, 1.5]    # the autopilot puts everything 1.5 m further east
+    shrunk = ctx.fence_in_world(fence)
+    assert (shrunk.east_min_m, shrunk.east_max_m) == (-10.0, 8.5)
+    assert (shrunk.north_min_m, shrunk.north_max_m) == (-2.0, 28.0)
+    assert ctx.fence_in_world(None) is None
+    assert ctx.geofence == shrunk
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_path):
+    """3.5 m of drift over the accident response: the world frame follows it to within a metre,
+    the mission succeeds, and no invariant (the reported-position geofence among them) breaks."""
+    import json
+
+    from mission.cli import main
+
+    faults = tmp_path / "drift.yaml"
+    faults.write_text("position_drift: {rate_ned_mps: [0.012, -0.008, 0.0]}\n", encoding="utf-8")
+    log_dir = tmp_path / "log"
+    assert main(["dry-run", "missions/accident_response.yaml", "--speedup", "20", "--log-dir", str(log_dir),
+                 "--quiet", "--camera-size", "160x120", "--detector", "oracle", "--faults", str(faults)]) == 0
+    summary = json.loads((log_dir / "summary.json").read_text())
+    true_drift_m = 0.0144 * summary["duration_s"]
+    assert true_drift_m > 3.0
+    assert np.linalg.norm(summary["world_frame"]["offset_ne"]) > true_drift_m - 1.0
+    assert summary["position_error_m"]["largest"] < 1.0
+    assert summary["world_frame"]["fixes"] > 50
