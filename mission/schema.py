@@ -20,7 +20,8 @@ class VehicleConfig:
     speed_mps: float = 0.3
     radius_m: float = 0.25       # the body: a sphere round the centre (the paper's frame, props included)
     # how fast the position estimate may drift from the truth (m/s): what the obstacle map saw a
-    # while ago is kept from by this much more a second (at most 0.3 m more)
+    # while ago is kept from by this much more a second (at most 0.3 m more), and the drift is
+    # measured from the camera and corrected (mission.relocalise); 0: the estimate is trusted
     estimate_drift_mps: float = 0.02
     signing_key_file: Path | None = None   # MAVLink 2 signing key (common.signing), read at connect time
 

@@ -177,3 +177,72 @@ def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_pa
     assert np.linalg.norm(summary["world_frame"]["offset_ne"]) > true_drift_m - 1.0
     assert summary["position_error_m"]["largest"] < 1.0
     assert summary["world_frame"]["fixes"] > 50
+
+
+def test_the_preflight_learns_whether_the_autopilot_takes_the_fixes(tmp_path, capsys):
+    from conftest import vehicle_board
+    from mission.behaviours.preflight import PreflightCheck
+    from mission.cli import main
+    from mission.loader import load_mission
+    from sim.sitl.params import ParamStore, read_param_file
+
+    from flight.errors import CommandTimeout
+
+    class ParamLink:
+        source_system = 1
+
+        def __init__(self, values: dict[str, float], lacking: tuple[str, ...] = ()) -> None:
+            self.store, self.values, self.lacking = ParamStore(), values, lacking
+
+        def get_param(self, name: str) -> float:
+            if name in self.lacking:
+                raise CommandTimeout(f"PARAM_REQUEST_READ {name}", 1, 0.2)
+            return self.values.get(name, self.store[name] if name in self.store else 0.0)
+
+    mission = load_mission("missions/accident_response.yaml")
+    assert mission.vehicle.estimate_drift_mps > 0
+    vehicle_board(POSITION_OK=True, BATTERY_PCT=100.0)
+    for target, takes in (("builtin", True), ("ardupilot", False)):
+        assert main(["sitl-params", "missions/accident_response.yaml", "--for", target]) == 0
+        path = tmp_path / f"{target}.parm"
+        path.write_text(capsys.readouterr().out)
+        values, _ = read_param_file(str(path))
+        ctx = MissionContext(mission, link=ParamLink(values))
+        assert PreflightCheck(ctx, needs_gripper=True).problems() == []
+        assert ctx.external_nav is takes
+    values, _ = read_param_file(str(tmp_path / "builtin.parm"))
+    ctx = MissionContext(mission, link=ParamLink(values, lacking=("VISO_TYPE",)))   # not an ArduPilot
+    assert PreflightCheck(ctx, needs_gripper=True).problems() == []
+    assert ctx.external_nav is False
+
+
+@pytest.mark.e2e
+@pytest.mark.parametrize("takes_fixes", [True, False])
+def test_the_sitl_ekf_takes_a_position_fix_only_as_external_navigation(takes_fixes):
+    import time
+
+    from flight.link import VehicleLink
+    from sim.sitl import SitlAutopilot, SitlConfig
+    from sim.sitl.vehicle import EXTERNAL_NAV_GAIN
+
+    params = {"VISO_TYPE": 1, "EK3_SRC1_POSXY": 6 if takes_fixes else 3}
+    sitl = SitlAutopilot("tcpin:127.0.0.1:0", speedup=20.0, config=SitlConfig(ekf_ready_s=0.5, params=params)).start()
+    link = VehicleLink(sitl.connect_url, link_timeout_s=5.0)
+    try:
+        link.connect(timeout_s=10.0)
+        before_ned = np.array(link.wait_position_estimate(timeout_s=20.0).position_ned, dtype=float)
+        link.send_vision_position(before_ned + [1.0, -0.4, 0.0], np.eye(2) * 0.01)
+        expected_ned = before_ned + (EXTERNAL_NAV_GAIN * np.array([1.0, -0.4, 0.0]) if takes_fixes else 0.0)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            estimate_ned = np.asarray(sitl.state.estimated_position_ned, dtype=float)
+            if takes_fixes and np.allclose(estimate_ned, expected_ned, atol=0.02):
+                break
+            time.sleep(0.01)
+        if not takes_fixes:       # given time to arrive, it was ignored
+            assert link.wait_received(link.packets_received + 20, timeout_s=5.0)
+        np.testing.assert_allclose(sitl.state.estimated_position_ned, expected_ned, atol=0.02)
+        np.testing.assert_allclose(sitl.state.position_ned, before_ned, atol=0.02)   # the vehicle did not move
+    finally:
+        link.close()
+        sitl.stop()
