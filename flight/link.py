@@ -273,11 +273,13 @@ class VehicleLink:
         frame), with an optional velocity feed-forward."""
         self._send_local_target(self.world.to_autopilot(position_ned), velocity_ned, yaw_rad)
 
-    def send_vision_position(self, position_ned: Vector, covariance_ne: np.ndarray) -> None:
-        """One VISION_POSITION_ESTIMATE: where the companion puts the vehicle now, in the
-        autopilot's frame, for an EKF that takes external navigation (``VISO_TYPE`` 1,
-        ``EK3_SRC1_POSXY`` 6). Roll, pitch and yaw are the autopilot's own (the fix is a
-        position only); the covariance's upper triangle carries the horizontal variances."""
+    def send_vision_position(self, position_ned: Vector, covariance_ne: np.ndarray, at_vehicle_time_s: float) -> None:
+        """One VISION_POSITION_ESTIMATE: where the companion puts the vehicle at
+        ``at_vehicle_time_s`` (the autopilot's boot clock, so that its EKF fuses the fix
+        against its state of that moment), in the autopilot's frame, for an EKF that takes
+        external navigation (``VISO_TYPE`` 1, ``EK3_SRC1_POSXY`` 6). Roll, pitch and yaw are the
+        autopilot's own (the fix is a position only); the covariance's upper triangle carries
+        the horizontal variances."""
         if self._cache.vehicle_ids is None:
             raise LinkError(f"{self.url}: not connected")
         x, y, z = (float(v) for v in self.world.to_autopilot(position_ned))
@@ -286,7 +288,7 @@ class VehicleLink:
         covariance[0], covariance[1], covariance[6] = (float(covariance_ne[0, 0]), float(covariance_ne[0, 1]),
                                                        float(covariance_ne[1, 1]))
         self._send(self._conn.mav.vision_position_estimate_encode(
-            int(self._clock() * 1e6), x, y, z, telemetry.roll_rad, telemetry.pitch_rad, telemetry.yaw_rad,
+            int(at_vehicle_time_s * 1e6), x, y, z, telemetry.roll_rad, telemetry.pitch_rad, telemetry.yaw_rad,
             covariance, 0))
 
     def get_param(self, name: str) -> float:

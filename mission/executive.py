@@ -231,10 +231,14 @@ class Executive:
         if not self.ctx.external_nav:
             self.drift.update(fix)
             return
-        here_ned = np.asarray(self.ctx.link.telemetry.position_ned, dtype=float)
+        telemetry = self.ctx.link.telemetry     # the position, and the autopilot time it is of
+        here_ned = np.asarray(telemetry.position_ned, dtype=float)
         correction_ne = self.drift.fed(fix)
+        if correction_ne is None:
+            return
         try:
-            self.ctx.link.send_vision_position(here_ned - [*correction_ne, 0.0], fix.covariance_ne)
+            self.ctx.link.send_vision_position(here_ned - [*correction_ne, 0.0], fix.covariance_ne,
+                                               telemetry.vehicle_time_s)
         except Exception as error:     # a fix lost is a fix lost: the next frame brings another
             log.warning("could not send the position fix: %s", error)
 

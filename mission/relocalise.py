@@ -42,6 +42,11 @@ MAX_WINDOW_M = 2.5
 RATE_CHANGE_S = 120.0
 OFFSET_NOISE_MPS = 0.005      # and the offset wanders this much beside it (per √s)
 UNTAKEN_SHARE = 0.5           # of a correction sent to the autopilot, this much may not have been taken
+# The drift declared for the vehicle bounds how far its estimate can have gone: a fix that puts
+# it farther than this many times the declared rate times the time since the start (and
+# PLAUSIBLE_SLACK_M) is a false match, however well it scored, and is dropped.
+PLAUSIBLE_FACTOR = 2.0
+PLAUSIBLE_SLACK_M = 0.3
 
 
 @dataclass(frozen=True)
@@ -117,8 +122,11 @@ class DriftFilter:
         self.x = np.zeros(4)                     # offset n, e (m); rate n, e (m/s)
         self.P = np.diag([1e-6, 1e-6, self.drift_mps ** 2, self.drift_mps ** 2])
         self.time_s = float(start_s)
+        self.start_s = float(start_s)
         self.applied_ne = np.zeros(2)
+        self.corrected_ne = np.zeros(2)         # the corrections sent to the autopilot, summed
         self.fixes = 0
+        self.implausible = 0
         self.largest_step_m = 0.0
 
     @property
@@ -137,8 +145,18 @@ class DriftFilter:
         self.P = F @ self.P @ F.T + np.diag([q_offset, q_offset, q_rate, q_rate])
         self.time_s = t_s
 
+    def plausible(self, fix: Fix) -> bool:
+        """Whether the drift the fix implies since the start is within the declared rate's reach."""
+        drift_m = float(np.linalg.norm(self.corrected_ne + fix.offset_ne))
+        if drift_m <= PLAUSIBLE_FACTOR * self.drift_mps * (fix.time_s - self.start_s) + PLAUSIBLE_SLACK_M:
+            return True
+        self.implausible += 1
+        return False
+
     def update(self, fix: Fix) -> None:
         """Fold in a fix (taken at or before now: its time is not replayed, the lag is a tick)."""
+        if not self.plausible(fix):
+            return
         H = np.zeros((2, 4))
         H[0, 0] = H[1, 1] = 1.0
         S = H @ self.P @ H.T + fix.covariance_ne
@@ -148,14 +166,17 @@ class DriftFilter:
         self.P = 0.5 * (self.P + self.P.T)
         self.fixes += 1
 
-    def fed(self, fix: Fix) -> np.ndarray:
+    def fed(self, fix: Fix) -> np.ndarray | None:
         """Fold in a fix that goes to the autopilot's EKF: returns the correction to send (the
         offset's estimate beyond the applied one). The EKF corrects its estimate by it, so the
         offset is taken back to the applied one; how much of it the EKF took is not known,
         which ``UNTAKEN_SHARE`` of it adds to the uncertainty. The drift rate stays: the EKF
-        is corrected, its drift is not."""
+        is corrected, its drift is not. None when the fix is not plausible."""
+        if not self.plausible(fix):
+            return None
         self.update(fix)
         correction_ne = self.x[:2] - self.applied_ne
+        self.corrected_ne = self.corrected_ne + correction_ne
         self.x[:2] = self.applied_ne
         self.P[:2, :2] += np.outer(correction_ne, correction_ne) * UNTAKEN_SHARE ** 2
         return correction_ne
@@ -177,6 +198,8 @@ class DriftFilter:
         return {"offset_ne": [round(float(v), 3) for v in self.applied_ne],
                 "rate_ne_mps": [round(float(v), 4) for v in self.x[2:]],
                 "sigma_m": round(_largest_sigma(self.P[:2, :2]), 3), "fixes": self.fixes,
+                "implausible_fixes": self.implausible,
+                "corrected_ne": [round(float(v), 3) for v in self.corrected_ne],
                 "largest_gap_m": round(self.largest_step_m, 3)}
 
 

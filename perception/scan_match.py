@@ -25,6 +25,8 @@ FIELD_SIGMA_M = 0.1          # the likelihood field's width: the map's resolutio
 MIN_MATCHED_POINTS = 40      # fewer points on the reference than this say nothing
 MIN_SCORE = 0.5              # the best shift puts at least this mean likelihood on the points
 NEAR_BEST = 0.05             # shifts scoring within about this fraction of the best spread the estimate
+RIDGE_SHARE = 0.25           # a spread this share of the window along a direction: unmeasured there
+UNMEASURED_VARIANCE_M2 = 100.0
 MAX_POINTS = 600             # a frame's points are thinned to this many (evenly)
 SEEN_TWICE = 2               # a cell is reference once this many frames saw it standing
 
@@ -113,5 +115,14 @@ class ReferenceMap:
         covariance = np.array([[(weights * dn * dn).sum(), (weights * dn * de).sum()],
                                [(weights * dn * de).sum(), (weights * de * de).sum()]]) / total
         covariance += np.eye(2) * (self.resolution_m ** 2 / 4.0)   # the grid's own quantisation
-        shift = np.array([offsets[best[0]], offsets[best[1]]], dtype=float) * self.resolution_m
+        # A direction the shifts spread along across much of the window (a wall seen alone) is
+        # not measured at all: the window cuts the spread short, and the same wall in the next
+        # frame would repeat the same error as if it were news.
+        values, vectors = np.linalg.eigh(covariance)
+        window_cells_m = reach * self.resolution_m
+        values = np.where(np.sqrt(values) > RIDGE_SHARE * window_cells_m, UNMEASURED_VARIANCE_M2, values)
+        covariance = (vectors * values) @ vectors.T
+        # the measurement is the distribution's mean, not its peak: along a wall every shift
+        # scores the same and the peak is wherever ties fall, the mean where the evidence is
+        shift = np.array([mean_n, mean_e])
         return ShiftFix(shift_ne=shift, covariance_ne=covariance, score=best_score, matched_points=matched)

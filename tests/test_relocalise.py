@@ -159,24 +159,34 @@ def test_the_fence_holds_in_both_frames():
 
 @pytest.mark.e2e
 @pytest.mark.slow
-def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_path):
-    """3.5 m of drift over the accident response: the world frame follows it to within a metre,
-    the mission succeeds, and no invariant (the reported-position geofence among them) breaks."""
-    import json
+@pytest.mark.parametrize("autopilot_takes_fixes", [True, False])
+def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_path, autopilot_takes_fixes):
+    """3 m of drift over the accident response: corrected in the autopilot's EKF (external
+    navigation) or on the executive's side, the belief stays within a metre of the truth, the
+    mission succeeds, and no invariant (the reported-position geofence among them) breaks."""
+    from common.yamlsource import load_yaml_text
+    from mission.dryrun import dry_run
+    from mission.invariants import check_flight
+    from mission.loader import load_mission
+    from perception.camera import CameraIntrinsics
+    from sim.faults_config import parse_faults
 
-    from mission.cli import main
-
-    faults = tmp_path / "drift.yaml"
-    faults.write_text("position_drift: {rate_ned_mps: [0.012, -0.008, 0.0]}\n", encoding="utf-8")
+    faults = parse_faults(load_yaml_text("position_drift: {rate_ned_mps: [0.012, -0.008, 0.0]}\n", "drift.yaml"),
+                          file="drift.yaml", seed=0)
+    mission = load_mission("missions/accident_response.yaml")
     log_dir = tmp_path / "log"
-    assert main(["dry-run", "missions/accident_response.yaml", "--speedup", "20", "--log-dir", str(log_dir),
-                 "--quiet", "--camera-size", "160x120", "--detector", "oracle", "--faults", str(faults)]) == 0
-    summary = json.loads((log_dir / "summary.json").read_text())
+    summary = dry_run(mission, log_dir, speedup=20.0, intrinsics=CameraIntrinsics.d455(160, 120), faults=faults,
+                      sitl_params_override=None if autopilot_takes_fixes else {"EK3_SRC1_POSXY": 3})
+    assert summary["outcome"] == "succeeded", summary["reason"]
+    assert check_flight(log_dir, mission) == []
+    frame = summary["world_frame"]
+    assert frame["corrected_by_autopilot"] is autopilot_takes_fixes
+    corrected_ne = frame["corrected_ne"] if autopilot_takes_fixes else frame["offset_ne"]
     true_drift_m = 0.0144 * summary["duration_s"]
     assert true_drift_m > 3.0
-    assert np.linalg.norm(summary["world_frame"]["offset_ne"]) > true_drift_m - 1.0
+    assert np.linalg.norm(corrected_ne) > true_drift_m - 1.0
     assert summary["position_error_m"]["largest"] < 1.0
-    assert summary["world_frame"]["fixes"] > 50
+    assert frame["fixes"] > 50
 
 
 def test_the_preflight_learns_whether_the_autopilot_takes_the_fixes(tmp_path, capsys):
@@ -230,8 +240,9 @@ def test_the_sitl_ekf_takes_a_position_fix_only_as_external_navigation(takes_fix
     link = VehicleLink(sitl.connect_url, link_timeout_s=5.0)
     try:
         link.connect(timeout_s=10.0)
-        before_ned = np.array(link.wait_position_estimate(timeout_s=20.0).position_ned, dtype=float)
-        link.send_vision_position(before_ned + [1.0, -0.4, 0.0], np.eye(2) * 0.01)
+        reported = link.wait_position_estimate(timeout_s=20.0)
+        before_ned = np.array(reported.position_ned, dtype=float)
+        link.send_vision_position(before_ned + [1.0, -0.4, 0.0], np.eye(2) * 0.01, reported.vehicle_time_s)
         expected_ned = before_ned + (EXTERNAL_NAV_GAIN * np.array([1.0, -0.4, 0.0]) if takes_fixes else 0.0)
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline:

@@ -125,22 +125,35 @@ def _has_gripper_output(link) -> bool:
     """Whether any SERVOn_FUNCTION is the gripper's.
 
     The reads go out together and the first match answers: an autopilot stays silent about
-    outputs it lacks, and waiting out each of those in turn would take many seconds.
+    outputs it lacks, and waiting out each of those in turn would take many seconds. Those left
+    unanswered are asked once more before the answer is no: on a lossy link the one that
+    matters may be among them.
     """
     from flight.errors import VehicleError
 
-    def is_gripper(n: int) -> bool:
+    def function_of(n: int) -> float | None:
         try:
-            return link.get_param(f"SERVO{n}_FUNCTION") == SERVO_FUNCTION_GRIPPER
+            return link.get_param(f"SERVO{n}_FUNCTION")
         except VehicleError:
-            return False
+            return None
 
-    pool = ThreadPoolExecutor(max_workers=SERVO_OUTPUTS, thread_name_prefix="servo-param")
-    try:
-        futures = [pool.submit(is_gripper, n) for n in range(1, SERVO_OUTPUTS + 1)]
-        return any(future.result() for future in as_completed(futures))
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+    unanswered = list(range(1, SERVO_OUTPUTS + 1))
+    for _ in range(2):
+        pool = ThreadPoolExecutor(max_workers=len(unanswered), thread_name_prefix="servo-param")
+        try:
+            futures = {pool.submit(function_of, n): n for n in unanswered}
+            unanswered = []
+            for future in as_completed(futures):
+                function = future.result()
+                if function == SERVO_FUNCTION_GRIPPER:
+                    return True
+                if function is None:
+                    unanswered.append(futures[future])
+        finally:
+            pool.shutdown(wait=False, cancel_futures=True)
+        if not unanswered:
+            break
+    return False
 
 
 def _takes_external_nav(link) -> bool:

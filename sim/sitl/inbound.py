@@ -99,8 +99,9 @@ class InboundHandler:
         self._apply_target(msg.type_mask, position, velocity, msg.yaw, msg.yaw_rate)
 
     def _on_vision_position_estimate(self, msg: Any) -> None:
-        # ArduPilot takes x, y as a position in its local frame (VISO_TYPE 1, MAVLink)
-        self._ap.vehicle.fuse_external_position(float(msg.x), float(msg.y))
+        # ArduPilot takes x, y as a position in its local frame (VISO_TYPE 1, MAVLink), measured
+        # at usec: here the autopilot's boot time, which the fix was stamped with
+        self._ap.vehicle.fuse_external_position(float(msg.x), float(msg.y), at_s=msg.usec / 1e6)
 
     def _on_set_position_target_global_int(self, msg: Any) -> None:
         if not self._for_us(msg):

@@ -6,6 +6,7 @@ say goes through ``notify(severity, text)`` (STATUSTEXT) so this module never to
 from __future__ import annotations
 
 import math
+from collections import deque
 from typing import Callable
 
 from sim.sitl import modes
@@ -28,6 +29,7 @@ EXTNAV_SOURCE = 6              # EK3_SRC1_POSXY: ExternalNav (VISION_POSITION_ES
 # default) against its own position variance, which a drifting flow or inertial solution has
 # grown to about the same by the next fix half a second later.
 EXTERNAL_NAV_GAIN = 0.5
+EXTNAV_HISTORY_S = 1.0
 # FS_GCS_ENABLE -> (mode, the fallback when it cannot be entered): 3 "SmartRTL or RTL", 4
 # "SmartRTL or Land"; 6 (Auto DO_LAND_START) needs a mission, so its RTL fallback.
 _GCS_FS_ACTION = {1: (modes.RTL, modes.LAND), 2: (modes.RTL, modes.LAND), 3: (modes.SMART_RTL, modes.RTL),
@@ -49,6 +51,8 @@ class Vehicle:
         self.home_ned = list(config.home_ned)
         self.home_version = 0          # bumped whenever home moves (HOME_POSITION is sent then)
         self.est_offset = [0.0, 0.0, 0.0]
+        # (time, estimate) over the last EXTNAV_HISTORY_S: what a late external fix is fused against
+        self._est_history: deque[tuple[float, tuple[float, float, float]]] = deque()
         self.mode = modes.STABILIZE
         self.armed = False
         self.land_complete = True
@@ -84,14 +88,18 @@ class Vehicle:
     def velocity(self) -> tuple[float, float, float]:
         return self.body.vn, self.body.ve, self.body.vd
 
-    def fuse_external_position(self, north_m: float, east_m: float) -> bool:
+    def fuse_external_position(self, north_m: float, east_m: float, at_s: float | None = None) -> bool:
         """A companion's position fix (VISION_POSITION_ESTIMATE), where the EKF takes one: with
         ``VISO_TYPE`` set and external navigation its horizontal position source
         (``EK3_SRC1_POSXY`` 6), the estimate moves ``EXTERNAL_NAV_GAIN`` of the way to the fix.
-        Returns whether it was fused."""
+        As EKF3 fuses a measurement against its state at the measurement's time (its delayed
+        horizon), the fix is compared with the estimate at ``at_s`` (boot time) where that is
+        within the last ``EXTNAV_HISTORY_S``. Returns whether it was fused."""
         if self.params["VISO_TYPE"] == 0 or int(self.params["EK3_SRC1_POSXY"]) != EXTNAV_SOURCE:
             return False
         estimate = self.est_position()
+        if at_s is not None and self._est_history and self._est_history[0][0] <= at_s <= self.now_s:
+            estimate = min(self._est_history, key=lambda sample: abs(sample[0] - at_s))[1]
         self.est_offset[0] += EXTERNAL_NAV_GAIN * (north_m - estimate[0])
         self.est_offset[1] += EXTERNAL_NAV_GAIN * (east_m - estimate[1])
         return True
@@ -209,6 +217,9 @@ class Vehicle:
         self._ground_logic(was_on_ground)
         if self.flying:
             self.smart_rtl_path.record(self.est_position(), self.params)
+        self._est_history.append((self.now_s, self.est_position()))
+        while self._est_history and self._est_history[0][0] < self.now_s - EXTNAV_HISTORY_S:
+            self._est_history.popleft()
         self._check_contact()
         self.gripper.step(self.now_s)
         thrust_ratio = (GRAVITY_MPS2 - self.body.ad) / GRAVITY_MPS2
