@@ -45,7 +45,7 @@ UNTAKEN_SHARE = 0.5           # of a correction sent to the autopilot, this much
 # The drift declared for the vehicle bounds how far its estimate can have gone: a fix that puts
 # it farther than this many times the declared rate times the time since the start (and
 # PLAUSIBLE_SLACK_M) is a false match, however well it scored, and is dropped.
-PLAUSIBLE_FACTOR = 2.0
+PLAUSIBLE_FACTOR = 3.0
 PLAUSIBLE_SLACK_M = 0.3
 
 

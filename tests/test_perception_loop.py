@@ -6,7 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from mission.perception_loop import CONFIRM_FRAMES, CONFIRM_GATE_M, Capture, PerceptionLoop
+from mission.perception_loop import CONFIRM_FRAMES, CONFIRM_GATE_M, TAKEOVER_FRAMES, Capture, PerceptionLoop
 from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_vehicle
 from perception.detectors.base import Detection
 from perception.target import estimate_goal
@@ -103,3 +103,16 @@ def test_a_person_beyond_the_match_radius_is_found_once_the_drift_widens_it():
     boxes = [LEFT_BOX] * (CONFIRM_FRAMES + 1)
     assert "tracking" not in [t["state"] for t in _targets(boxes, site_ne)]
     assert [t["state"] for t in _targets(boxes, site_ne, radius_m=7.0)][CONFIRM_FRAMES - 1] == "tracking"
+
+
+def test_one_box_elsewhere_does_not_drag_a_confirmed_track():
+    # A confirmed person on the left; one frame shows only a box on the right (a false box, or
+    # someone else near the site): the goal stays on the left, and only frames in a row showing
+    # the other and nobody near the track hand the track over.
+    left_ne, right_ne = _goal_ne(LEFT_BOX), _goal_ne(RIGHT_BOX)
+    targets = _targets([LEFT_BOX] * CONFIRM_FRAMES + [RIGHT_BOX, LEFT_BOX, RIGHT_BOX])
+    for target in targets[CONFIRM_FRAMES - 1:]:
+        assert np.linalg.norm(np.asarray(target["goal_ned"][:2]) - left_ne) < 0.5
+    taken = _targets([LEFT_BOX] * CONFIRM_FRAMES + [RIGHT_BOX] * (TAKEOVER_FRAMES + CONFIRM_FRAMES))
+    assert taken[-1]["state"] == "tracking"
+    assert np.linalg.norm(np.asarray(taken[-1]["goal_ned"][:2]) - right_ne) < 0.5
