@@ -16,6 +16,7 @@ import csv
 import dataclasses
 import json
 import logging
+import math
 import multiprocessing
 import re
 import shutil
@@ -66,6 +67,9 @@ class CampaignConfig:
     detector: str | None = None          # the mission's perception.detector replaced by this one
     # generated handover missions, (family, count) each (mission.scenarios), instead of one mission
     worlds: tuple[tuple[str, int], ...] = ()
+    # an autopilot started per run from this command template (mission.external_sitl) instead
+    # of the built-in SITL in the run's process
+    sitl_cmd: str | None = None
 
     def specs(self) -> list[RunSpec]:
         """Every run: the mission's seeds, or each family's scenarios (seed k of a family is its
@@ -165,8 +169,11 @@ def run_one(config: CampaignConfig, seed: RunSpec | int) -> RunResult:
     plan = load_fault_profile(config.faults, seed, mission.faults, str(mission.path))
     began = time.monotonic()
     try:
-        summary = dry_run(mission, log_dir, speedup=config.speedup, seed=seed, faults=plan,
-                          max_duration_s=config.max_duration_s)
+        if config.sitl_cmd is None:
+            summary = dry_run(mission, log_dir, speedup=config.speedup, seed=seed, faults=plan,
+                              max_duration_s=config.max_duration_s)
+        else:
+            summary = _fly_external(config, mission, log_dir, seed, plan)
     except InputError:
         raise
     except Exception as error:  # noqa: BLE001 - one broken run must not end the campaign
@@ -186,6 +193,33 @@ def run_one(config: CampaignConfig, seed: RunSpec | int) -> RunResult:
         for name in BULKY_LOGS:
             (log_dir / name).unlink(missing_ok=True)
     return result
+
+
+def _fly_external(config: CampaignConfig, mission, log_dir: Path, seed: int, plan) -> dict:
+    """One run against an autopilot of its own, started from ``config.sitl_cmd``: it gets the
+    mission's parameters and the faults it can take as parameters (the wind, as ArduPilot's
+    SIM_WIND_*); the camera's and the detector's faults act on the executive's side as always.
+    The link's and the estimate's faults need the built-in SITL in the run's process."""
+    from mission.commands.sitl_params import home_text, parameter_file
+    from mission.dryrun import dry_run
+    from mission.external_sitl import external_sitl, instance_lock
+    from sim.sitl.config import SitlConfig
+
+    assert config.sitl_cmd is not None and mission.world_path is not None
+    log_dir.mkdir(parents=True, exist_ok=True)
+    params_path = log_dir / "autopilot.parm"
+    lines = [parameter_file(mission, "ardupilot", str(mission.path))]
+    wind_n, wind_e, _ = plan.wind_ned_mps if plan is not None else (0.0, 0.0, 0.0)
+    if wind_n or wind_e:      # SIM_WIND_DIR: where the wind comes from, degrees
+        lines.append(f"SIM_WIND_SPD       {math.hypot(wind_n, wind_e):.3f}\n"
+                     f"SIM_WIND_DIR       {math.degrees(math.atan2(-wind_e, -wind_n)) % 360:.1f}\n")
+    params_path.write_text("".join(lines), encoding="utf-8")
+    with instance_lock(Path(config.out_dir) / "instances") as instance, \
+            external_sitl(config.sitl_cmd, instance=instance, speedup=config.speedup, params_path=params_path,
+                          home=home_text(SitlConfig()), world_path=Path(mission.world_path),
+                          log_path=log_dir / "autopilot.log") as url:
+        return dry_run(mission, log_dir, connect=url, speedup=config.speedup, seed=seed, faults=plan,
+                       max_duration_s=config.max_duration_s)
 
 
 def run_campaign(config: CampaignConfig, progress: bool = True) -> list[RunResult]:
@@ -296,6 +330,7 @@ def markdown_table(config: CampaignConfig, totals: dict) -> str:
         ("mission", f"`{config.mission_path}`" if config.mission_path is not None else _what(config)),
         ("fault profile", f"`{config.faults}`"),
         ("detector", f"`{config.detector}` (the mission's replaced)" if config.detector else "the mission's"),
+        ("autopilot", f"`{config.sitl_cmd}`, one a run" if config.sitl_cmd else "the built-in SITL, in lockstep"),
         ("runs (seeds)", f"{totals['runs']} of {config.runs} asked ({'..'.join(map(str, totals['seeds']))})"),
         ("success rate", f"{100 * totals['success_rate']:.1f}% ({totals['successes']}/{totals['runs']})"),
     ]

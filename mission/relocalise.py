@@ -170,16 +170,29 @@ class DriftFilter:
         """Fold in a fix that goes to the autopilot's EKF: returns the correction to send (the
         offset's estimate beyond the applied one). The EKF corrects its estimate by it, so the
         offset is taken back to the applied one; how much of it the EKF took is not known,
-        which ``UNTAKEN_SHARE`` of it adds to the uncertainty. The drift rate stays: the EKF
-        is corrected, its drift is not. None when the fix is not plausible."""
+        which ``UNTAKEN_SHARE`` of it adds to the uncertainty. None when the fix is not plausible.
+
+        No drift rate is learnt here: the correction is the fix's own weight times what it
+        measured. With a rate, every correction would also carry the drift the filter expects
+        since the last one, and that drift, sent to the EKF, is what the next fix measures: a
+        loop that feeds itself (a rate learnt once, wrongly, runs the estimate away). The rate
+        stays unknown, as wide as the declared drift, and only widens the next match's window."""
         if not self.plausible(fix):
             return None
+        self._forget_rate()
         self.update(fix)
         correction_ne = self.x[:2] - self.applied_ne
         self.corrected_ne = self.corrected_ne + correction_ne
         self.x[:2] = self.applied_ne
+        self._forget_rate()
         self.P[:2, :2] += np.outer(correction_ne, correction_ne) * UNTAKEN_SHARE ** 2
         return correction_ne
+
+    def _forget_rate(self) -> None:
+        self.x[2:] = 0.0
+        self.P[2:, :] = 0.0
+        self.P[:, 2:] = 0.0
+        self.P[2:, 2:] = np.eye(2) * self.drift_mps ** 2
 
     def prior(self) -> FramePrior:
         return FramePrior(self.applied_ne.copy(), self.x[:2].copy(), self.P[:2, :2].copy())

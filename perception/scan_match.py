@@ -28,6 +28,8 @@ NEAR_BEST = 0.05             # shifts scoring within about this fraction of the 
 RIDGE_SHARE = 0.25           # a spread this share of the window along a direction: unmeasured there
 UNMEASURED_VARIANCE_M2 = 100.0
 MAX_POINTS = 600             # a frame's points are thinned to this many (evenly)
+SURVEYED_M = 0.2             # a cell this near a surveyed one is surveyed already
+SURVEYED_FIELD = math.exp(-0.5 * (SURVEYED_M / FIELD_SIGMA_M) ** 2)
 SEEN_TWICE = 2               # a cell is reference once this many frames saw it standing
 
 
@@ -57,7 +59,12 @@ class ReferenceMap:
         return int(np.count_nonzero(self._counts >= SEEN_TWICE))
 
     def insert(self, cells_rc: np.ndarray) -> None:
-        """Add a frame's standing cells (unique row, column pairs inside the grid)."""
+        """Add a frame's standing cells (unique row, column pairs inside the grid) where the
+        survey has nothing yet within ``SURVEYED_M``: what is surveyed stays where it was first
+        laid, so a frame laid a little wrong extends the survey, never drags it along (else
+        the survey would follow the frame, and the frame the survey, wherever an error led)."""
+        if len(cells_rc) and self.cells:
+            cells_rc = cells_rc[self.field()[cells_rc[:, 0], cells_rc[:, 1]] < SURVEYED_FIELD]
         if len(cells_rc):
             counts = self._counts
             np.add.at(counts, (cells_rc[:, 0], cells_rc[:, 1]), 1)

@@ -13,6 +13,7 @@ from mission.campaign import (COMMUNICATION_DROPOUT, CONTROLLER_TRACKING, LOW_BA
                               CampaignConfig, RunResult, aggregate, classify, run_campaign, run_one,
                               write_results)
 from mission.cli import main
+from mission.dryrun import REPORTED_SOURCE
 from mission.invariants import read_tlog
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
@@ -142,6 +143,8 @@ def test_aggregate_counts_causes_and_violations():
     (["--runs", "many"], "invalid int value"),
     (["--keep-logs", "some"], "invalid choice"),
     (["--max-wall", "0"], "--max-wall"),
+    (["--sitl-cmd", "arducopter -I{instanse}"], "--sitl-cmd: unknown field {instanse}"),
+    (["--sitl-cmd", "arducopter '{port}"], "--sitl-cmd"),
 ])
 def test_bad_arguments_exit_2_with_one_line(hop, capsys, argv, says):
     try:
@@ -151,3 +154,31 @@ def test_bad_arguments_exit_2_with_one_line(hop, capsys, argv, says):
     assert code == 2
     err = capsys.readouterr().err.strip()
     assert says in err and len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+EXTERNAL_SITL = ("{python} -m mission.cli sitl --world {world} --listen tcpin:127.0.0.1:{port} "
+                 "--speedup {speedup} --param-file {params} --ekf-ready 2")
+
+
+def test_runs_through_sitl_cmd_fly_each_on_an_autopilot_of_their_own(hop, tmp_path):
+    """The built-in SITL started as a process per run, as ArduPilot's would be: two runs at once
+    on instances 0 and 1 (ports 5760 and 5770), scored at the reported position, the same
+    outcome as in the run's own process."""
+    out = tmp_path / "out"
+    config = CampaignConfig(hop, runs=2, faults="none", jobs=2, out_dir=out, speedup=3.0, sitl_cmd=EXTERNAL_SITL,
+                            keep_logs="all")
+    results = run_campaign(config, progress=False)
+    assert all(r.outcome == "succeeded" and r.violations == [] for r in results), results
+    ports = set()
+    for result in results:
+        log_dir = Path(result.log_dir)
+        summary = json.loads((log_dir / "summary.json").read_text())
+        assert summary["ground_truth"] == REPORTED_SOURCE
+        assert summary["closest_horizontal_approach_m"] and summary["closest_obstacle"] is not None
+        assert "FS_GCS_ENABLE" in (log_dir / "autopilot.parm").read_text()
+        ports |= {line.split(":")[-1].split()[0] for line in (log_dir / "autopilot.log").read_text().splitlines()
+                  if "connect to" in line}
+    assert ports <= {"5760", "5770"} and ports
+    in_process = run_campaign(CampaignConfig(hop, runs=2, faults="none", jobs=2, out_dir=tmp_path / "inproc",
+                                             speedup=SPEEDUP), progress=False)
+    assert [r.outcome for r in in_process] == [r.outcome for r in results]

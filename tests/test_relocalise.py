@@ -162,8 +162,9 @@ def test_the_fence_holds_in_both_frames():
 @pytest.mark.parametrize("autopilot_takes_fixes", [True, False])
 def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_path, autopilot_takes_fixes):
     """3 m of drift over the accident response: corrected in the autopilot's EKF (external
-    navigation) or on the executive's side, the belief stays within a metre of the truth, the
-    mission succeeds, and no invariant (the reported-position geofence among them) breaks."""
+    navigation) or on the executive's side, the belief stays within 1.5 m of the truth (out of
+    the surveyed area the fixes stop and the drift runs on until the next), the mission
+    succeeds, and no invariant (the reported-position geofence among them) breaks."""
     from common.yamlsource import load_yaml_text
     from mission.dryrun import dry_run
     from mission.invariants import check_flight
@@ -185,7 +186,7 @@ def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_pa
     true_drift_m = 0.0144 * summary["duration_s"]
     assert true_drift_m > 3.0
     assert np.linalg.norm(corrected_ne) > true_drift_m - 1.0
-    assert summary["position_error_m"]["largest"] < 1.0
+    assert summary["position_error_m"]["largest"] < 1.5
     assert frame["fixes"] > 50
 
 

@@ -42,6 +42,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="fly with this detector instead of the mission's (oracle: the simulator's ground "
                              "truth with the fault profile's misses and false positives, for hosts too slow "
                              "for the network at the camera's rate)")
+    parser.add_argument("--sitl-cmd", metavar="TEMPLATE",
+                        help="start an autopilot of its own for each run with this command instead of the "
+                             "built-in SITL, e.g. 'arducopter --model + --speedup {speedup} -I{instance} "
+                             "--defaults copter.parm,{params} --home {home}'; fields: {instance} {port} "
+                             "{speedup} {params} {home} {world} {python} (docs/SITL.md)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -56,6 +61,12 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise InputError(f"must be from 0 to {2**31 - MAX_RUNS}, not {args.first_seed}", field="--first-seed")
     if not 10 <= args.max_duration <= 86_400:
         raise InputError(f"must be from 10 to 86400 s, not {args.max_duration:g}", field="--max-duration")
+    if args.sitl_cmd is not None:
+        from mission.external_sitl import check_template
+        try:
+            check_template(args.sitl_cmd)
+        except ValueError as error:
+            raise InputError(str(error), field="--sitl-cmd") from None
     if args.max_wall is not None and not 1 <= args.max_wall <= 7 * 86_400:
         raise InputError(f"must be from 1 to 604800 s, not {args.max_wall:g}", field="--max-wall")
 
@@ -89,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
                             runs=sum(count for _, count in worlds) or args.runs, faults=args.faults, jobs=args.jobs,
                             out_dir=out, speedup=args.speedup, first_seed=args.first_seed,
                             keep_logs=args.keep_logs, max_duration_s=args.max_duration, max_wall_s=args.max_wall,
-                            detector=args.detector, worlds=worlds)
+                            detector=args.detector, worlds=worlds, sitl_cmd=args.sitl_cmd)
     began = time.monotonic()
     results = run_campaign(config, progress=not args.quiet)
     totals = write_results(config, results, time.monotonic() - began)

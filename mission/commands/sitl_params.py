@@ -64,25 +64,34 @@ def mission_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> 
     return rows
 
 
-def run(args: argparse.Namespace) -> int:
-    from mission.loader import load_mission
+def parameter_file(mission, target: str = "ardupilot", source: str = "MISSION") -> str:
+    """The ``.parm`` text for ``mission`` on ``target``'s SITL, with its header."""
     from sim.sitl.config import SitlConfig
 
-    mission = load_mission(args.mission)
     ceiling_m = mission.safety.geofence.ceiling_m if mission.safety.geofence is not None else DEFAULT_CEILING_M
     if mission.world_path is not None:
         from sim.world import load_world
         ceiling_m = min(ceiling_m, load_world(mission.world_path).arena.ceiling_m)
-    origin = SitlConfig()
-    home = f"{origin.origin_lat_deg:.7f},{origin.origin_lon_deg:.7f},{origin.origin_alt_m:g},0"
-    print(f"# {mission.name}: parameters for {'ArduPilot SITL' if args.target == 'ardupilot' else 'the built-in SITL'}"
-          f" (humandiffusion sitl-params {args.mission})")
-    if args.target == "ardupilot":
-        print(f"# sim_vehicle.py -v ArduCopter --add-param-file FILE --custom-location={home}")
-        print(f"# arducopter --model + --defaults copter.parm,FILE --home {home}")
+    lines = [f"# {mission.name}: parameters for {'ArduPilot SITL' if target == 'ardupilot' else 'the built-in SITL'}"
+             f" (humandiffusion sitl-params {source})"]
+    if target == "ardupilot":
+        lines += [f"# sim_vehicle.py -v ArduCopter --add-param-file FILE --custom-location={home_text(SitlConfig())}",
+                  f"# arducopter --model + --defaults copter.parm,FILE --home {home_text(SitlConfig())}"]
     else:
-        print("# humandiffusion sitl --world WORLD --param-file FILE")
-    for name, value, why in mission_parameters(mission, ceiling_m, args.target):
+        lines.append("# humandiffusion sitl --world WORLD --param-file FILE")
+    for name, value, why in mission_parameters(mission, ceiling_m, target):
         text = f"{value:g}" if value != int(value) else f"{int(value)}"
-        print(f"{name:<18} {text:<8}" + (f"  # {why}" if why else ""))
+        lines.append(f"{name:<18} {text:<8}" + (f"  # {why}" if why else ""))
+    return "\n".join(lines) + "\n"
+
+
+def home_text(config) -> str:
+    """``lat,lon,alt,heading`` of the SITL's origin, as ArduPilot's ``--home`` takes it."""
+    return f"{config.origin_lat_deg:.7f},{config.origin_lon_deg:.7f},{config.origin_alt_m:g},0"
+
+
+def run(args: argparse.Namespace) -> int:
+    from mission.loader import load_mission
+
+    print(parameter_file(load_mission(args.mission), args.target, args.mission), end="")
     return 0
