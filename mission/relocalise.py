@@ -9,7 +9,8 @@ somewhere in a wall. Two parts put it right:
   against the reference survey (:mod:`perception.scan_match`), and frames taken while the frame
   was known well are added to it. Its :class:`Fix` is a measurement of the offset.
 - :class:`DriftFilter`, on the tick: a Kalman filter on the offset and the rate it drifts at, fed
-  the fixes; between fixes it predicts on the rate.
+  the fixes; between fixes it predicts on the rate (where the correction stays on the
+  executive's side; where the fixes go to the autopilot it learns no rate, see :meth:`fed`).
 
 Where the fix goes depends on the autopilot. One whose EKF takes external navigation (ArduPilot
 with ``VISO_TYPE`` 1 and ``EK3_SRC1_POSXY`` 6, as on a GPS-denied copter) is sent each fix as a

@@ -258,3 +258,27 @@ def test_the_sitl_ekf_takes_a_position_fix_only_as_external_navigation(takes_fix
     finally:
         link.close()
         sitl.stop()
+
+
+def _fly_fed(drift_ne: np.ndarray, bias_ne: np.ndarray, steps: int = 600) -> list[float]:
+    """Fixes every 0.5 s sent to an EKF that takes half of each correction; the autopilot's
+    offset over time, for a drift ``drift_ne`` (m/s) and a matcher that errs by ``bias_ne``."""
+    drift = DriftFilter(0.02)
+    offset_ne = np.zeros(2)
+    offsets = []
+    for step in range(1, steps + 1):
+        t_s = 0.5 * step
+        offset_ne = offset_ne + drift_ne * 0.5
+        drift.predict(t_s)
+        correction = drift.fed(Fix(t_s, offset_ne + bias_ne, np.eye(2) * 0.0025, 1.0))
+        if correction is not None:
+            offset_ne = offset_ne - 0.5 * correction
+        offsets.append(float(np.linalg.norm(offset_ne)))
+    return offsets
+
+
+def test_fixes_sent_to_the_autopilot_never_run_the_estimate_away():
+    # no drift, a matcher 5 cm off: the estimate settles 5 cm off, however long it flies
+    assert max(_fly_fed(np.zeros(2), np.array([0.05, 0.0]))) < 0.1
+    # a steady 2 cm/s drift: corrected as it comes
+    assert max(_fly_fed(np.array([0.02, -0.01]), np.zeros(2))[20:]) < 0.1
