@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
+from flight.errors import CommandRejected, CommandTimeout
 from mission import blackboard as bb
 from mission.behaviours.base import Job, MissionBehaviour
 from mission.behaviours.guards import low_battery
@@ -50,8 +51,21 @@ class Takeoff(MissionBehaviour):
         link = self.ctx.link
         link.retrying(lambda: link.set_mode("GUIDED"), what="GUIDED", budget_s=GROUND_COMMAND_BUDGET_S,
                       on_retry=self.retried)
-        link.retrying(link.arm, what="arming", budget_s=GROUND_COMMAND_BUDGET_S, on_retry=self.retried)
-        link.takeoff(self.target_altitude_m)
+        deadline_s = link.vehicle_time_s() + GROUND_COMMAND_BUDGET_S
+        attempt = 1
+        while True:
+            link.retrying(link.arm, what="arming", budget_s=GROUND_COMMAND_BUDGET_S, on_retry=self.retried)
+            try:
+                link.retrying(lambda: link.takeoff(self.target_altitude_m), what="take-off",
+                              budget_s=max(0.0, deadline_s - link.vehicle_time_s()), on_retry=self.retried)
+                return
+            except (CommandRejected, CommandTimeout) as error:
+                # ArduCopter disarms a vehicle left armed on the ground (DISARM_DELAY): a take-off
+                # whose acks were lost until then finds it disarmed. Arm again, within the budget.
+                if link.telemetry.armed or link.vehicle_time_s() >= deadline_s:
+                    raise
+                self.retried(attempt, error, 0.0)
+                attempt += 1
 
     def update(self) -> Status:
         assert self.job is not None       # made in initialise()
