@@ -33,7 +33,12 @@ import numpy as np
 
 from perception.scan_match import ReferenceMap, ShiftFix
 
-MAX_SHIFT_RATE_MPS = 0.15     # how fast the applied correction may move (a gentle drift of the target)
+MAX_SHIFT_RATE_MPS = 0.1      # how fast the applied correction may move (a gentle drift of the target)
+# What one fix sent to the autopilot may correct. The vehicle's position controller follows its
+# estimate: a correction of c moves the real vehicle by c, and beside a person that is a lurch
+# toward or past them. Small steps are taken in the controller's stride; the rest waits for the
+# next fixes (two a second: 0.1 m/s, five times the drift a vehicle is declared for by default).
+MAX_CORRECTION_STEP_M = 0.05
 INSERT_SIGMA_M = 0.12         # frames are surveyed into the reference only while the frame is known this well
 GATE_CHI2 = 9.21              # a fix farther than this (squared Mahalanobis, 2 dof, 99 %) is discarded
 PERSON_CLEAR_M = 0.6          # points this near a detected person are not surveyed (people walk)
@@ -147,8 +152,10 @@ class DriftFilter:
         self.time_s = t_s
 
     def plausible(self, fix: Fix) -> bool:
-        """Whether the drift the fix implies since the start is within the declared rate's reach."""
-        drift_m = float(np.linalg.norm(self.corrected_ne + fix.offset_ne))
+        """Whether the drift the fix implies since the start is within the declared rate's reach
+        (where the fixes go to the autopilot, the offset it shows now: the corrections sent add
+        up to more than the drift where the EKF takes a part of each)."""
+        drift_m = float(np.linalg.norm(fix.offset_ne))
         if drift_m <= PLAUSIBLE_FACTOR * self.drift_mps * (fix.time_s - self.start_s) + PLAUSIBLE_SLACK_M:
             return True
         self.implausible += 1
@@ -183,6 +190,9 @@ class DriftFilter:
         self._forget_rate()
         self.update(fix)
         correction_ne = self.x[:2] - self.applied_ne
+        step_m = float(np.linalg.norm(correction_ne))
+        if step_m > MAX_CORRECTION_STEP_M:
+            correction_ne = correction_ne * (MAX_CORRECTION_STEP_M / step_m)
         self.corrected_ne = self.corrected_ne + correction_ne
         self.x[:2] = self.applied_ne
         self._forget_rate()
