@@ -32,7 +32,7 @@ from mission.behaviours.guards import LINK_LOST
 from mission.context import MissionClock, MissionContext, SimulatedClock
 from mission.ground_truth import GroundTruth
 from mission.keeper import StandoffKeeper
-from mission.relocalise import DriftFilter, Fix
+from mission.relocalise import CAREFUL_STEP_M, FREE_STEP_M, NEAR_PERSON_M, DriftFilter, Fix
 from mission.statuslog import MISSION_FILE, SUMMARY, TreeLog, TREE_LOG, WORLD_FILE, write_summary
 from mission.tree import FLY_NAME, build_tree
 
@@ -233,7 +233,9 @@ class Executive:
             return
         telemetry = self.ctx.link.telemetry     # the position, and the autopilot time it is of
         here_ned = np.asarray(telemetry.position_ned, dtype=float)
-        correction_ne = self.drift.fed(fix)
+        near_person = any(float(np.linalg.norm(np.asarray(person_ne) - here_ned[:2])) < NEAR_PERSON_M
+                          for person_ne in self.ctx.people.people_ne(self.ctx.now_s()))
+        correction_ne = self.drift.fed(fix, CAREFUL_STEP_M if near_person else FREE_STEP_M)
         if correction_ne is None:
             return
         try:

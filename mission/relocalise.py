@@ -35,10 +35,14 @@ from perception.scan_match import ReferenceMap, ShiftFix
 
 MAX_SHIFT_RATE_MPS = 0.1      # how fast the applied correction may move (a gentle drift of the target)
 # What one fix sent to the autopilot may correct. The vehicle's position controller follows its
-# estimate: a correction of c moves the real vehicle by c, and beside a person that is a lurch
-# toward or past them. Small steps are taken in the controller's stride; the rest waits for the
-# next fixes (two a second: 0.1 m/s, five times the drift a vehicle is declared for by default).
-MAX_CORRECTION_STEP_M = 0.05
+# estimate: a correction of c moves the real vehicle by c. Within NEAR_PERSON_M of someone that
+# is a lurch toward or past them: there the steps are CAREFUL_STEP_M (two fixes a second: 0.1
+# m/s, five times the drift a vehicle is declared for by default); elsewhere FREE_STEP_M, a
+# push like the wind's, so that the drift gathered out of the surveyed area is made up quickly
+# (at 5 cm everywhere, a vehicle coming home 2 m off took its own home for a wall: "no way").
+NEAR_PERSON_M = 3.0
+CAREFUL_STEP_M = 0.05
+FREE_STEP_M = 0.25
 INSERT_SIGMA_M = 0.12         # frames are surveyed into the reference only while the frame is known this well
 GATE_CHI2 = 9.21              # a fix farther than this (squared Mahalanobis, 2 dof, 99 %) is discarded
 PERSON_CLEAR_M = 0.6          # points this near a detected person are not surveyed (people walk)
@@ -174,11 +178,12 @@ class DriftFilter:
         self.P = 0.5 * (self.P + self.P.T)
         self.fixes += 1
 
-    def fed(self, fix: Fix) -> np.ndarray | None:
+    def fed(self, fix: Fix, max_step_m: float = CAREFUL_STEP_M) -> np.ndarray | None:
         """Fold in a fix that goes to the autopilot's EKF: returns the correction to send (the
-        offset's estimate beyond the applied one). The EKF corrects its estimate by it, so the
-        offset is taken back to the applied one; how much of it the EKF took is not known,
-        which ``UNTAKEN_SHARE`` of it adds to the uncertainty. None when the fix is not plausible.
+        offset's estimate beyond the applied one, at most ``max_step_m``). The EKF corrects its
+        estimate by it, so the filter takes it off its own; how much of it the EKF took is not
+        known, which ``UNTAKEN_SHARE`` of it adds to the uncertainty. None when the fix is not
+        plausible.
 
         No drift rate is learnt here: the correction is the fix's own weight times what it
         measured. With a rate, every correction would also carry the drift the filter expects
@@ -191,10 +196,10 @@ class DriftFilter:
         self.update(fix)
         correction_ne = self.x[:2] - self.applied_ne
         step_m = float(np.linalg.norm(correction_ne))
-        if step_m > MAX_CORRECTION_STEP_M:
-            correction_ne = correction_ne * (MAX_CORRECTION_STEP_M / step_m)
+        if step_m > max_step_m:       # the rest stays the filter's, for the next fixes to send
+            correction_ne = correction_ne * (max_step_m / step_m)
         self.corrected_ne = self.corrected_ne + correction_ne
-        self.x[:2] = self.applied_ne
+        self.x[:2] = self.x[:2] - correction_ne
         self._forget_rate()
         self.P[:2, :2] += np.outer(correction_ne, correction_ne) * UNTAKEN_SHARE ** 2
         return correction_ne
