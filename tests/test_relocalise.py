@@ -282,3 +282,17 @@ def test_fixes_sent_to_the_autopilot_never_run_the_estimate_away():
     assert max(_fly_fed(np.zeros(2), np.array([0.05, 0.0]))) < 0.1
     # a steady 2 cm/s drift: corrected as it comes
     assert max(_fly_fed(np.array([0.02, -0.01]), np.zeros(2))[20:]) < 0.1
+
+
+def test_a_large_correction_goes_in_steps_and_what_is_left_is_kept():
+    from mission.relocalise import CAREFUL_STEP_M, FREE_STEP_M
+
+    drift = DriftFilter(0.02)
+    drift.predict(60.0)
+    sent = drift.fed(Fix(60.0, np.array([1.0, 0.0]), np.eye(2) * 1e-4, 1.0), FREE_STEP_M)
+    np.testing.assert_allclose(sent, [FREE_STEP_M, 0.0], atol=1e-6)
+    # the rest is still expected: the next frame's match window is centred on it
+    assert drift.prior().mean_ne[0] == pytest.approx(1.0 - FREE_STEP_M, abs=0.01)
+    beside_someone = drift.fed(Fix(60.5, np.array([1.0 - FREE_STEP_M, 0.0]), np.eye(2) * 1e-4, 1.0),
+                               CAREFUL_STEP_M)
+    assert np.linalg.norm(beside_someone) == pytest.approx(CAREFUL_STEP_M)
