@@ -176,7 +176,8 @@ def test_a_drifting_estimate_is_held_on_the_world_through_a_whole_mission(tmp_pa
                           file="drift.yaml", seed=0)
     mission = load_mission("missions/accident_response.yaml")
     log_dir = tmp_path / "log"
-    summary = dry_run(mission, log_dir, speedup=20.0, intrinsics=CameraIntrinsics.d455(160, 120), faults=faults,
+    # the dry run's own camera (320x240): at 160x120 the fixes come too seldom for the autopilot's path
+    summary = dry_run(mission, log_dir, speedup=20.0, intrinsics=CameraIntrinsics.d455(320, 240), faults=faults,
                       sitl_params_override=None if autopilot_takes_fixes else {"EK3_SRC1_POSXY": 3})
     assert summary["outcome"] == "succeeded", summary["reason"]
     assert check_flight(log_dir, mission) == []
