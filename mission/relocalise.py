@@ -167,8 +167,10 @@ class DriftFilter:
 
     def update(self, fix: Fix) -> None:
         """Fold in a fix (taken at or before now: its time is not replayed, the lag is a tick)."""
-        if not self.plausible(fix):
-            return
+        if self.plausible(fix):
+            self._fold(fix)
+
+    def _fold(self, fix: Fix) -> None:
         H = np.zeros((2, 4))
         H[0, 0] = H[1, 1] = 1.0
         S = H @ self.P @ H.T + fix.covariance_ne
@@ -193,7 +195,7 @@ class DriftFilter:
         if not self.plausible(fix):
             return None
         self._forget_rate()
-        self.update(fix)
+        self._fold(fix)
         correction_ne = self.x[:2] - self.applied_ne
         step_m = float(np.linalg.norm(correction_ne))
         if step_m > max_step_m:       # the rest stays the filter's, for the next fixes to send
