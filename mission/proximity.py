@@ -10,7 +10,12 @@ planner routes around must not stop the vehicle, and a goal estimate that is wro
 that much still has the person's body inside the region that is watched. And only points in
 the flight band count (from ``BAND_BELOW_M`` under the flight altitude up to ``BELOW_CEILING_M``):
 a standing body's trunk and head are there, while a waist-high crate in front of the person is
-flown over and must not stop the vehicle short of them.
+flown over and must not stop the vehicle short of them. Of what is in the band, only columns
+that reach up to within ``BODY_TOP_BELOW_M`` of the flight altitude count as a body: an adult
+standing (1.55-1.9 m) does, while the top of a hedge or a car's bonnet just inside the band does
+not. Those are obstacles, kept off by the obstacle map's clearance, and the person behind a
+hedge must not read as standing on its near side. A child or a seated person shorter than that
+is left to the detector and the goal estimate, like a person lying on the floor.
 
 The points are kept in the world frame from the last frame that had depth, so a camera
 dropout (a frame without depth) does not blind the guard: for up to ``MEMORY_S`` the last
@@ -29,6 +34,12 @@ from perception.camera import CameraIntrinsics, pixel_to_world
 # perception.obstacle_map.MapConfig.band_m); higher than BELOW_CEILING_M, the ceiling.
 BAND_BELOW_M = 0.45
 BELOW_CEILING_M = 2.2
+# A body reaches up to at least this far under the flight altitude; columns of points whose top
+# stays lower are obstacles (the hedge a victim stands behind), not a person. Columns are
+# COLUMN_M square, and a point counts when its column or a neighbouring one is that tall (the
+# depth sees the front of the head a little nearer than the chest below it).
+BODY_TOP_BELOW_M = 0.2
+COLUMN_M = 0.25
 # What counts as "in the way": within this angle of the direction of travel.
 AHEAD_HALF_ANGLE_RAD = math.radians(35.0)
 # Every this many pixels along each image axis: a body spans dozens of pixels at the stand-off.
@@ -44,7 +55,7 @@ BODY_FRONT_M = 0.1
 
 def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics, altitude_m: float = 1.5) -> np.ndarray | None:
     """The (north, east) of the frame's depth points in the band of a vehicle flying at
-    ``altitude_m`` (M×2), or None when the frame has no usable depth (no depth image, or a
+    ``altitude_m`` that stand in a column as tall as a body (M×2), or None when the frame has no usable depth (no depth image, or a
     dropout's empty one)."""
     if frame.depth_m is None:
         return None
@@ -56,7 +67,24 @@ def standing_points_ne(frame: Frame, intrinsics: CameraIntrinsics, altitude_m: f
     uv_px = np.column_stack([u_px[valid], v_px[valid]]).astype(float)
     points_ned = pixel_to_world(uv_px, depth_m[valid], intrinsics, frame.pose)
     height_m = -points_ned[:, 2]
-    return points_ned[(height_m > altitude_m - BAND_BELOW_M) & (height_m < BELOW_CEILING_M), :2]
+    in_band = (height_m > altitude_m - BAND_BELOW_M) & (height_m < BELOW_CEILING_M)
+    points_ne, height_m = points_ned[in_band, :2], height_m[in_band]
+    return points_ne[_in_tall_column(points_ne, height_m, altitude_m - BODY_TOP_BELOW_M)]
+
+
+def _in_tall_column(points_ne: np.ndarray, height_m: np.ndarray, top_m: float) -> np.ndarray:
+    """Which points stand in a ``COLUMN_M`` column (or beside one) whose highest point reaches ``top_m``."""
+    if len(points_ne) == 0:
+        return np.zeros(0, dtype=bool)
+    cells = np.floor(points_ne / COLUMN_M).astype(np.int64)
+    stride = 1 << 20      # cell indices stay far below this inside any arena
+    keys = cells[:, 0] * stride + cells[:, 1]
+    tall_keys = np.unique(keys[height_m >= top_m])
+    near_tall = np.zeros(len(keys), dtype=bool)
+    for d_north in (-1, 0, 1):
+        for d_east in (-1, 0, 1):
+            near_tall |= np.isin(keys + d_north * stride + d_east, tall_keys)
+    return near_tall
 
 
 def nearest_ahead_m(points_ne: np.ndarray, from_ned: np.ndarray, heading_rad: float,

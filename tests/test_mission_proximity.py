@@ -20,6 +20,7 @@ from perception.camera import CameraIntrinsics, CameraMount, camera_pose_from_ve
 from perception.obstacle_map import ObstacleMap
 from sim.render import Renderer
 from sim.world import Arena, Person, Site, World
+from sim.world_model import Occluder
 
 INTRINSICS = CameraIntrinsics.d455(320, 240)
 PERSON_NED = np.array([4.0, 0.0, 0.0])
@@ -41,6 +42,24 @@ def test_the_body_ahead_is_measured_and_what_is_aside_is_not():
     # the body's front is a little nearer than its centre, 2 m away
     assert 1.8 < nearest_ahead_m(points_ne, vehicle_ned, 0.0) < 2.0
     assert nearest_ahead_m(points_ne, vehicle_ned, math.pi / 2) == math.inf
+
+
+def test_a_hedge_in_front_of_the_person_is_not_a_body_and_the_person_behind_it_is():
+    # a hedge 1.2 m high, its near face 1 m in front of the vehicle and its far face 0.6 m in front
+    # of the person: it is in the band (a vehicle at 1.5 m flies over it) but reaches nowhere near
+    # a standing person's height, so it must not read as a body inside the stand-off
+    hedge = Occluder("vegetation", np.array([3.0, 0.0]), np.array([0.8, 3.0, 1.2]))
+    world = World("hedge", WORLD.arena, np.zeros(3), WORLD.sites, occluders=(hedge,), people=(PERSON,))
+    vehicle_ned = np.array([1.6, 0.0, -1.5])
+    pose = camera_pose_from_vehicle(vehicle_ned, 0.0, 0.0, 0.0, CameraMount())
+    shot = Renderer(world, INTRINSICS, seed=0).render(pose, 0.0)
+    points_ne = standing_points_ne(Frame(shot.rgb, shot.depth_m, pose, 0.0), INTRINSICS)
+    assert 2.1 < nearest_ahead_m(points_ne, vehicle_ned, 0.0) < 2.4   # the person's front, 2.4 m off
+    # and without the person, nothing stands there (the nearest is the arena's far wall)
+    shot = Renderer(World("hedge alone", WORLD.arena, np.zeros(3), WORLD.sites, occluders=(hedge,)),
+                    INTRINSICS, seed=0).render(pose, 0.0)
+    assert nearest_ahead_m(standing_points_ne(Frame(shot.rgb, shot.depth_m, pose, 0.0), INTRINSICS),
+                           vehicle_ned, 0.0) > 10.0
 
 
 def test_a_dropout_frame_keeps_the_last_depth_for_a_while():
