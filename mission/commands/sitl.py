@@ -68,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
     sitl.start()
     print(f"built-in SITL: connect to {sitl.connect_url} (Ctrl-C to stop)", flush=True)
     try:
-        threading.Event().wait()
+        # wake now and then: a SIGINT the kernel hands to one of the SITL's threads only sets
+        # Python's flag, and a main thread blocked for good would never see it
+        while not threading.Event().wait(0.2):
+            pass
     except KeyboardInterrupt:
         pass
     finally:
