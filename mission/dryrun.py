@@ -44,6 +44,8 @@ BATTERY_CAPACITY_MAH = 10000
 EXECUTIVE_SYSTEM_ID = 1    # VehicleLink's default source system: the GCS failsafe watches it
 AUTOPILOT_SPEED_SHARE = 0.6
 SMART_RTL_ACCURACY_M = 0.5
+GCS_FAILSAFE_SMART_RTL = 3   # FS_GCS_ENABLE: SmartRTL, else RTL
+GCS_FAILSAFE_LAND = 5
 
 
 REPORTED_SOURCE = "reported position (external autopilot: its own truth is not visible)"
@@ -54,7 +56,7 @@ def _reported_position_ned() -> np.ndarray:
     return np.asarray(py_trees.blackboard.Blackboard.storage.get(bb.POSITION_NED, [0.0, 0.0, 0.0]), dtype=float)
 
 
-def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
+def sitl_params(mission: Mission, ceiling_m: float, *, external_nav: bool = True) -> dict[str, float]:
     """The built-in SITL's parameters for this mission.
 
     In lockstep the link's heartbeat goes out on *simulated* time (twice a second), so the GCS
@@ -65,13 +67,20 @@ def sitl_params(mission: Mission, ceiling_m: float) -> dict[str, float]:
     gcs_timeout_s = GCS_TIMEOUT_S
     # a vehicle whose estimate drifts flies as a GPS-denied copter does: its EKF takes the
     # companion's position fixes (mission.relocalise)
-    external_nav = {"VISO_TYPE": 1, "EK3_SRC1_POSXY": 6} if mission.vehicle.estimate_drift_mps > 0 else {}
-    # the GCS failsafe flies back along the way the vehicle came (SmartRTL, every half metre),
-    # not RTL's straight line at RTL_ALT through whatever stands in it and over people
-    return {"FS_GCS_ENABLE": 3, "SRTL_ACCURACY": SMART_RTL_ACCURACY_M,
+    # (``external_nav=False``: an autopilot that flies on a GPS of its own, like ArduPilot's SITL)
+    fused = external_nav and mission.vehicle.estimate_drift_mps > 0
+    nav_params = {"VISO_TYPE": 1, "EK3_SRC1_POSXY": 6} if fused else {}
+    # The GCS failsafe: where the autopilot keeps a true position of its own it flies back along
+    # the way the vehicle came (SmartRTL, every half metre), not RTL's straight line at RTL_ALT
+    # through whatever stands in it and over people. Where its position is the executive's fixes,
+    # they stop with the link and the estimate walks off the truth at the drift's rate: a way
+    # back flown on it for 20-40 s passes a metre off the way it came (a tree, a trailer, a bush
+    # in search_and_locate under 0.035 m/s), while landing where it hovers takes seconds.
+    gcs_failsafe = GCS_FAILSAFE_LAND if fused else GCS_FAILSAFE_SMART_RTL
+    return {"FS_GCS_ENABLE": gcs_failsafe, "SRTL_ACCURACY": SMART_RTL_ACCURACY_M,
             "MAV_GCS_SYSID": EXECUTIVE_SYSTEM_ID, "RTL_ALT": round(rtl_alt_m * 100),
             "FS_GCS_TIMEOUT": gcs_timeout_s, "GRIP_ENABLE": 1, "BATT_CAPACITY": BATTERY_CAPACITY_MAH,
-            "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission), **external_nav}
+            "WPNAV_SPEED": autopilot_speed_cms(mission), "RTL_SPEED": autopilot_speed_cms(mission), **nav_params}
 
 
 def autopilot_speed_cms(mission: Mission) -> int:

@@ -21,12 +21,14 @@ SPEEDUP = 20.0
 CAMERA = CameraIntrinsics.d455(160, 120)
 
 
-def mission_file(tmp_path, *, min_battery_pct: float = 30, site: str = "hospital", find_timeout_s: float = 30):
+def mission_file(tmp_path, *, min_battery_pct: float = 30, site: str = "hospital", find_timeout_s: float = 30,
+                 estimate_drift_mps: float = 0.02):
     path = tmp_path / "mission.yaml"
     world = (__import__("pathlib").Path("missions/worlds/accident_response.yaml")).resolve()
     path.write_text(textwrap.dedent(f"""\
         name: fault_test
         world: {world}
+        vehicle: {{estimate_drift_mps: {estimate_drift_mps}}}
         safety: {{min_battery_pct: {min_battery_pct}, hold_s: 1}}
         sites: {{storeroom: [3.0, 8.0]}}    # nobody is there
         steps:
@@ -54,17 +56,29 @@ def near_home(state) -> bool:
     return float(np.linalg.norm(np.asarray(state.position_ned)[:2])) < 0.5
 
 
-def test_lost_link_mid_mission_ends_in_the_autopilots_smart_rtl(tmp_path):
-    def blackout(sitl):  # nothing in or out from 20 s of simulated time on, for long enough
-        sitl.faults.blackouts_s = [(20.0, 400.0)]
+def _blackout(sitl):  # nothing in or out from 20 s of simulated time on, for long enough
+    sitl.faults.blackouts_s = [(20.0, 400.0)]
 
-    summary, state = fly(mission_file(tmp_path), tmp_path / "log", blackout)
+
+def test_lost_link_on_a_true_position_ends_in_the_autopilots_smart_rtl(tmp_path):
+    summary, state = fly(mission_file(tmp_path, estimate_drift_mps=0.0), tmp_path / "log", _blackout)
     assert summary["outcome"] == "link lost" and exit_code(summary) == 3
     assert summary["reason"] == "vehicle link lost"
     # the GCS failsafe flew back along the way the vehicle came, and landed at home
     assert state.mode == "SMART_RTL" and not state.armed and near_home(state), state.mode
     saved = json.loads((tmp_path / "log" / "summary.json").read_text())
     assert saved["safety_events"][0]["guard"] == "Link alive"
+
+
+def test_lost_link_on_the_executives_fixes_lands_where_the_vehicle_is(tmp_path):
+    # the autopilot navigates on the executive's position fixes (a drifting estimate declared):
+    # they stop with the link, so it lands where it hovers instead of flying a way back on them
+    summary, state = fly(mission_file(tmp_path), tmp_path / "log", _blackout)
+    assert summary["outcome"] == "link lost" and exit_code(summary) == 3
+    last_heard_ned = np.asarray(summary["vehicle_at_end"]["position_ned"], dtype=float)
+    assert state.mode == "LAND" and not state.armed, state.mode
+    assert np.linalg.norm(np.asarray(state.position_ned)[:2] - last_heard_ned[:2]) < 0.5
+    assert not near_home(state)
 
 
 def test_battery_below_minimum_flies_home_and_lands(tmp_path):

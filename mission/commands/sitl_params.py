@@ -20,7 +20,6 @@ GRIPPER_SERVO = 8
 SERVO_FUNCTION_GRIPPER = 28
 GRIPPER_PWM = {"GRIP_GRAB": 1900, "GRIP_RELEASE": 1100, "GRIP_NEUTRAL": 1500}
 STREAM_RATES_HZ = {"POSITION": 10, "EXTRA1": 10, "EXTRA2": 10, "EXTRA3": 2, "EXT_STAT": 2, "RC_CHAN": 2}
-EXTERNAL_NAV_PARAMS = ("VISO_TYPE", "EK3_SRC1_POSXY")
 DEFAULT_CEILING_M = 5.0      # a mission without a world or a fence: a hall's
 
 
@@ -34,7 +33,8 @@ def mission_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> 
     """(name, value, why) for each parameter the mission needs set on ``target``'s SITL."""
     from mission.dryrun import BATTERY_CAPACITY_MAH, sitl_params
 
-    why = {"FS_GCS_ENABLE": "GCS failsafe: SmartRTL, else RTL, when the executive's heartbeats stop",
+    why = {"FS_GCS_ENABLE": ("GCS failsafe when the executive's heartbeats stop: SmartRTL, else RTL (3); or land "
+                             "where it is (5) when the position is the executive's fixes, which stop with it"),
            "SRTL_ACCURACY": "SmartRTL remembers the way back every half metre",
            "MAV_GCS_SYSID": "the failsafe watches the executive's system id",
            "RTL_ALT": f"cm: the autopilot's own return stays under the {ceiling_m:g} m ceiling",
@@ -45,11 +45,9 @@ def mission_parameters(mission, ceiling_m: float, target: str = "ardupilot") -> 
            "RTL_SPEED": "cm/s: the autopilot's own return as slow",
            "VISO_TYPE": "the EKF takes the executive's position fixes (VISION_POSITION_ESTIMATE) ...",
            "EK3_SRC1_POSXY": "... as its horizontal position source (ExternalNav): a drifting estimate is corrected"}
-    params = sitl_params(mission, ceiling_m)
-    if target == "ardupilot":
-        # ArduPilot's SITL flies on its simulated GPS, which does not drift; as an ExternalNav
-        # source the fixes would have to stream without a gap, which a camera's view cannot promise
-        params = {name: value for name, value in params.items() if name not in EXTERNAL_NAV_PARAMS}
+    # ArduPilot's SITL flies on its simulated GPS, which does not drift; as an ExternalNav source
+    # the fixes would have to stream without a gap, which a camera's view cannot promise
+    params = sitl_params(mission, ceiling_m, external_nav=target != "ardupilot")
     rows = [(name, float(value), why.get(name, "")) for name, value in params.items()]
     if target == "ardupilot":
         rows += [("GRIP_TYPE", 1, "a servo gripper"),
