@@ -149,6 +149,10 @@ _LEG_MIN_M = 4.0
 _HOVER_KEEP_M = 2.5
 _WALK_SPEED_MPS = (0.2, 0.45)
 _BYSTANDERS = 2
+# A mission's site names the person sought there: the one nearest it. Everyone else keeps this
+# much farther from a site than its person stands (a bystander 0.3 m farther than the doctor is
+# a coin toss for any executive, and for the person who wrote the mission).
+_NEAREST_BY_M = 1.5
 
 
 def handover_world(rng: np.random.Generator | int, family: str, name: str | None = None) -> World:
@@ -165,18 +169,24 @@ def handover_world(rng: np.random.Generator | int, family: str, name: str | None
     home = _free_point(layout, 1.0, _SITE_CLEARANCE_M, south_fraction=0.25)
     doctor = _free_point(layout, 0.8, _PERSON_CLEARANCE_M + 0.3, away_from=(home,), spacing_m=_LEG_MIN_M)
     victim = _free_point(layout, 0.8, _PERSON_CLEARANCE_M + 0.3, away_from=(home, doctor), spacing_m=_LEG_MIN_M)
-    sites = {"hospital": _site_near(layout, doctor, (home, victim)),
-             "accident": _site_near(layout, victim, (home, doctor))}
-    hover = [home, *sites.values()]
-    people = [_handover_person(layout, "doctor", doctor, hover, lying=False),
-              _handover_person(layout, "victim", victim, hover, lying=rng.random() < _LYING_VICTIM_PROBABILITY)]
+    sites = {"hospital": _site_near(layout, doctor, (home,), (victim,)),
+             "accident": _site_near(layout, victim, (home,), (doctor,))}
+    sought = {"hospital": doctor, "accident": victim}
+
+    def keep_for(own_site: str | None) -> list[tuple[np.ndarray, float]]:
+        return _keep_from(home, sites, sought, own_site)
+
+    people = [_handover_person(layout, "doctor", doctor, keep_for("hospital"), lying=False),
+              _handover_person(layout, "victim", victim, keep_for("accident"),
+                               lying=rng.random() < _LYING_VICTIM_PROBABILITY)]
     for index in range(int(rng.integers(0, _BYSTANDERS + 1))):
         try:
-            spot = _free_point(layout, 0.6, _PERSON_CLEARANCE_M + 0.3,
-                               away_from=(*hover, doctor, victim), spacing_m=_HOVER_KEEP_M)
+            spot = _free_point(layout, 0.6, _PERSON_CLEARANCE_M + 0.3, away_from=(doctor, victim),
+                               spacing_m=_HOVER_KEEP_M, keep_from=keep_for(None))
         except RuntimeError:
             break
-        people.append(_handover_person(layout, "bystander", spot, hover, lying=False, name=f"bystander{index}"))
+        people.append(_handover_person(layout, "bystander", spot, keep_for(None), lying=False,
+                                       name=f"bystander{index}"))
     data = {
         "name": name or family,
         "environment": environment, "floor": floor, "arena": layout.arena,
@@ -186,21 +196,38 @@ def handover_world(rng: np.random.Generator | int, family: str, name: str | None
     return parse_world(data, file=f"<generated {family} handover>")
 
 
-def _site_near(layout: _Layout, person_ne: np.ndarray, away: tuple) -> np.ndarray:
-    """A free point a few metres from ``person_ne`` (and far from ``away``)."""
+def _site_near(layout: _Layout, person_ne: np.ndarray, away: tuple, others: tuple) -> np.ndarray:
+    """A free point a few metres from ``person_ne``, far from ``away`` and nearer the person than
+    any of the ``others`` by ``_NEAREST_BY_M``."""
     rng = layout.rng
     for _ in range(_ATTEMPTS):
         bearing = rng.uniform(-math.pi, math.pi)
         point = person_ne + rng.uniform(*_SITE_DISTANCE_M) * np.array([math.cos(bearing), math.sin(bearing)])
         if (layout.arena_contains(point[None], 1.0)[0]
                 and layout.clearance_m(point[None], include_hills=True) > _SITE_CLEARANCE_M
-                and all(np.linalg.norm(point - other) > _SITE_DISTANCE_M[1] for other in away)):
+                and all(np.linalg.norm(point - other) > _SITE_DISTANCE_M[1] for other in (*away, *others))
+                and all(np.linalg.norm(point - other) > _nearest_by(point, person_ne) for other in others)):
             return point
     raise RuntimeError("no free place near the person for a site")
 
 
-def _handover_person(layout: _Layout, role: str, start: np.ndarray, hover: list, *, lying: bool,
+def _keep_from(home: np.ndarray, sites: dict, sought: dict, own_site: str | None) -> list[tuple[np.ndarray, float]]:
+    """(point, how far to keep from it) for someone sought at ``own_site`` (None: a bystander):
+    where the vehicle hovers, and each other site by more than its own person stands from it."""
+    return [(home, _HOVER_KEEP_M), *((site, _HOVER_KEEP_M if name == own_site else
+                                      max(_HOVER_KEEP_M, _nearest_by(site, sought[name])))
+                                     for name, site in sites.items())]
+
+
+def _nearest_by(site_ne: np.ndarray, person_ne: np.ndarray) -> float:
+    """How far from ``site_ne`` anyone but its person keeps."""
+    return float(np.linalg.norm(site_ne - person_ne)) + _NEAREST_BY_M
+
+
+def _handover_person(layout: _Layout, role: str, start: np.ndarray, keep_from: list, *, lying: bool,
                      name: str | None = None) -> dict:
+    """A person of ``role`` at ``start``; if they walk, their path keeps from each (point,
+    distance) of ``keep_from``."""
     rng = layout.rng
     person: dict = {"name": name or role, "role": role, "position_ned": _r(start),
                     "heading_deg": round(float(rng.uniform(-180, 180)), 1),
@@ -217,13 +244,12 @@ def _handover_person(layout: _Layout, role: str, start: np.ndarray, hover: list,
         for _ in range(int(rng.integers(1, 3))):
             step = here + rng.uniform(-3.0, 3.0, 2)
             if (layout.arena_contains(step[None], 0.6)[0] and _segment_clear(layout, here, step)
-                    and _keeps_from(here, step, hover, _HOVER_KEEP_M)):
+                    and _keeps_from(here, step, keep_from)):
                 path.append(_r(step))
                 here = step
         if path:
             person.update(path_ned=path, speed_mps=round(float(rng.uniform(*_WALK_SPEED_MPS)), 2),
-                          loop=bool(_segment_clear(layout, here, start) and _keeps_from(here, start, hover,
-                                                                                        _HOVER_KEEP_M)),
+                          loop=bool(_segment_clear(layout, here, start) and _keeps_from(here, start, keep_from)),
                           start_s=round(float(rng.uniform(0.0, 30.0)), 1))
     for key in ("shirt_rgb", "trousers_rgb"):
         rgb = layout.colour(0.3)
@@ -232,22 +258,25 @@ def _handover_person(layout: _Layout, role: str, start: np.ndarray, hover: list,
     return person
 
 
-def _keeps_from(a_ne: np.ndarray, b_ne: np.ndarray, points: list, distance_m: float) -> bool:
-    """Whether the segment a→b stays ``distance_m`` from every one of ``points``."""
+def _keeps_from(a_ne: np.ndarray, b_ne: np.ndarray, keep_from: list) -> bool:
+    """Whether the segment a→b stays as far as asked from each (point, distance) of ``keep_from``."""
     samples = a_ne + np.linspace(0.0, 1.0, 20)[:, None] * (b_ne - a_ne)
-    return all(np.min(np.linalg.norm(samples - p, axis=1)) >= distance_m for p in points)
+    return all(np.min(np.linalg.norm(samples - p, axis=1)) >= distance_m for p, distance_m in keep_from)
 
 
 def _free_point(layout: _Layout, margin_m: float, clearance_m: float,
-                south_fraction: float = 1.0, away_from: tuple = (), spacing_m: float = _PERSON_SPACING_M) -> np.ndarray:
-    """A random point clear of obstacles and hills (and ``spacing_m`` from the points
-    ``away_from``), in the southern ``south_fraction`` of the arena."""
+                south_fraction: float = 1.0, away_from: tuple = (), spacing_m: float = _PERSON_SPACING_M,
+                keep_from: list = ()) -> np.ndarray:
+    """A random point clear of obstacles and hills (``spacing_m`` from the points ``away_from``,
+    and as far as asked from each (point, distance) of ``keep_from``), in the southern
+    ``south_fraction`` of the arena."""
     a = layout.arena
     for _ in range(_ATTEMPTS):
         point = layout.random_point(margin_m)
         point[0] = (a["north_min"] + margin_m
                     + (point[0] - a["north_min"] - margin_m) * south_fraction)
-        spaced = all(np.linalg.norm(point - other) > spacing_m for other in away_from)
+        spaced = (all(np.linalg.norm(point - other) > spacing_m for other in away_from)
+                  and all(np.linalg.norm(point - other) > distance_m for other, distance_m in keep_from))
         if spaced and layout.clearance_m(point[None, :], include_hills=True) > clearance_m:
             return point
     raise RuntimeError("no free place found: the layout is too crowded")

@@ -79,3 +79,21 @@ def test_viewpoints_are_free_and_mostly_see_someone():
         frame = Renderer(world, CameraIntrinsics.d455(64, 48), seed=seed).render(pose, 0.0)
         seen += any(p.visible_fraction > 0.3 for p in frame.people)
     assert seen >= 5
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_each_handover_site_names_the_person_nearest_it(family):
+    # the mission says "the doctor near the hospital": nobody else stands, or walks, within
+    # 1.5 m of as near the hospital as the doctor does
+    from sim.generate import handover_world
+    for seed in range(6):
+        world = handover_world(seed, family)
+        for site, role in (("hospital", "doctor"), ("accident", "victim")):
+            site_ne = world.sites[site].position_ned[:2]
+            own_m = float(np.linalg.norm(world.person(role).position_at(0.0)[:2] - site_ne))
+            for person in world.people:
+                if person.name == role:
+                    continue
+                for t_s in np.arange(0.0, 300.0, 1.0):
+                    other_m = float(np.linalg.norm(person.position_at(float(t_s))[:2] - site_ne))
+                    assert other_m > own_m + 1.4, (family, seed, site, person.name, t_s)
