@@ -75,12 +75,15 @@ class SimulatedClock:
         return self._time_s()
 
 
-def tracked_goals_ne() -> list[np.ndarray]:
-    """The goal estimate of every person the perception tracks (``/targets/ROLE`` on the blackboard)."""
+def tracked_goals_ne(exclude_role: str | None = None) -> list[np.ndarray]:
+    """The goal estimate of every person the perception tracks (``/targets/ROLE`` on the
+    blackboard), but ``exclude_role``'s."""
     import py_trees
 
     goals = []
     for key, target in py_trees.blackboard.Blackboard.storage.items():
+        if exclude_role is not None and key == f"/targets/{exclude_role}":
+            continue
         if key.startswith("/targets/") and isinstance(target, dict) and target.get("goal_ned") is not None:
             goals.append(np.asarray(target["goal_ned"][:2], dtype=float))
     return goals

@@ -185,22 +185,36 @@ class PerceptionLoop:
         config = self.goal_config
         if look_for.get("radius_m") is not None:     # widened for the estimate's drift (LookFor)
             config = replace(config, site_radius_m=float(look_for["radius_m"]))
+        # someone the mission already knows as another role is not this one (the doctor is not
+        # the victim), and the step may ask for a person by place (find: the one nearest the site)
+        others_ne = [other.position_ne for other_role, other in self.trackers.items()
+                     if other_role != role and other_role in self.last_seen_s]
+        prefer_ne = look_for.get("prefer_ne")
         estimate = select_target(detections, frame.depth_m, self.intrinsics, frame.pose,
-                                 expected_ned=near_ned, track_ne=track_ne, config=config)
+                                 expected_ned=near_ned, track_ne=track_ne, config=config,
+                                 prefer_ne=None if prefer_ne is None else np.asarray(prefer_ne, dtype=float),
+                                 exclude_ne=others_ne)
         if estimate is None:
             self.strays[role] = 0
             if live:  # a lost track keeps its last estimate: extrapolating it on would only run away
                 tracker.predict(frame.time_s)
             return
+        on_track = estimate.selected_by == "track" or (
+            estimate.selected_by == "preferred" and track_ne is not None
+            and float(np.linalg.norm(estimate.goal_ne - np.asarray(track_ne))) <= CONFIRM_GATE_M)
+        if estimate.selected_by == "preferred" and not on_track:
+            # the person asked for takes the track over at once: the step chose them from what it saw
+            tracker = self.trackers[role] = GoalTracker(self.tracker_config)
+            live, on_track = False, True
         unconfirmed = live and self.confirmations.get(role, 0) < CONFIRM_FRAMES
-        if live and not unconfirmed and estimate.selected_by != "track":
+        if live and not unconfirmed and not on_track:
             self.strays[role] = self.strays.get(role, 0) + 1
             if self.strays[role] < TAKEOVER_FRAMES:
                 tracker.predict(frame.time_s)
                 return
             tracker = self.trackers[role] = GoalTracker(self.tracker_config)
         self.strays[role] = 0
-        if unconfirmed and (estimate.selected_by != "track"
+        if unconfirmed and (not on_track
                             or float(np.linalg.norm(estimate.goal_ne - np.asarray(track_ne))) > CONFIRM_GATE_M):
             # Nobody near the unconfirmed track: what started it did not come back. Start again
             # on this detection, so that scattered boxes (false positives anywhere near the site)

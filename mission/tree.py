@@ -75,7 +75,7 @@ def _step_subtree(step: Step, mission: Mission, ctx: MissionContext) -> Behaviou
     if isinstance(step, FindStep):
         return MissionTimeout(f"Within {step.timeout_s:g} s", Sequence(f"Find {step.role}", memory=True, children=[
             LookFor(ctx, step.role, step.near, mission.sites_ne[step.near]),
-            _keep_in_sight(step.role, step.near, mission, ctx, mission.safety.standoff_m),
+            _keep_in_sight(step.role, step.near, mission, ctx, mission.safety.standoff_m, choose=True),
         ]), ctx, step.timeout_s)
     if isinstance(step, ApproachStep):
         return MissionTimeout(f"Within {step.timeout_s:g} s", Sequence(f"Approach {step.target}", memory=True, children=[
@@ -97,15 +97,17 @@ def _step_subtree(step: Step, mission: Mission, ctx: MissionContext) -> Behaviou
     raise TypeError(f"no subtree for {step!r}")
 
 
-def _keep_in_sight(role: str, near: str, mission: Mission, ctx: MissionContext, standoff_m: float) -> Behaviour:
-    """Tracked → coast on the last known goal → search around the site → not found."""
+def _keep_in_sight(role: str, near: str, mission: Mission, ctx: MissionContext, standoff_m: float,
+                   choose: bool = False) -> Behaviour:
+    """Tracked → coast on the last known goal → search around the site → not found. ``choose``
+    (a find step): the track must be the person nearest the site that the camera has seen."""
     search = Sequence(f"Search near {near}", memory=True, children=[
         YawScan(ctx, role),
         ExpandingSquare(ctx, near, mission.sites_ne[near], fence=mission.safety.geofence, role=role,
                         standoff_m=standoff_m),
     ])
     return Selector(f"{role.capitalize()} in sight", memory=False, children=[
-        TargetTracked(ctx, role),
+        TargetTracked(ctx, role, mission.sites_ne[near] if choose else None),
         CoastToLastKnownGoal(ctx, role, mission.perception.coast_s, standoff_m),
         # a search that flew its whole pattern without a sighting has failed
         py_trees.decorators.SuccessIsFailure("Search until seen", search),

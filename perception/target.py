@@ -35,7 +35,7 @@ LYING_MIN_POINTS = 12
 # floor (a lying body is 0.2-0.3 m thick; floor noise stays under a few centimetres).
 OFF_FLOOR_M = 0.1
 OFF_FLOOR_FRACTION = 0.2
-SelectedBy = Literal["track", "site", "confidence"]
+SelectedBy = Literal["preferred", "track", "site", "confidence"]
 
 
 @dataclass(frozen=True)
@@ -131,18 +131,25 @@ def estimate_goal(detection: Detection, depth_m: np.ndarray | None, intrinsics: 
 
 def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, intrinsics: CameraIntrinsics,
                   pose: CameraPose, *, expected_ned: np.ndarray | None = None,
-                  track_ne: np.ndarray | None = None, config: GoalConfig = GoalConfig()) -> GoalEstimate | None:
+                  track_ne: np.ndarray | None = None, config: GoalConfig = GoalConfig(),
+                  prefer_ne: np.ndarray | None = None,
+                  exclude_ne: Sequence[np.ndarray] = ()) -> GoalEstimate | None:
     """The goal for the person this step is after, or None where no detection qualifies.
 
     ``track_ne`` is the tracker's current (predicted) goal, None when there is no live track;
-    ``expected_ned`` is where the role is expected (its site), None when anywhere will do.
-    A person within ``track_gate_m`` of the track wins; failing that, one within
-    ``site_radius_m`` of the expected place; with neither reference, the most confident.
-    With a reference but nobody near it the answer is None: a stranger is not the goal.
+    ``expected_ned`` is where the role is expected (its site), None when anywhere will do;
+    ``prefer_ne``, someone the step has asked for by place (the person nearest the site, seen
+    earlier). Someone within ``track_gate_m`` of ``prefer_ne`` wins; then a person within
+    ``track_gate_m`` of the track; failing that, one within ``site_radius_m`` of the expected
+    place; with no reference, the most confident. With a reference but nobody near it the
+    answer is None: a stranger is not the goal. Nobody within ``track_gate_m`` of
+    ``exclude_ne`` (people known to be someone else: the doctor is not the victim) is a candidate.
     """
     estimates = [e for e in (estimate_goal(d, depth_m, intrinsics, pose, config) for d in detections)
-                 if e is not None]
+                 if e is not None and not _near_any(e.goal_ne, exclude_ne, config.track_gate_m)]
     references: list[tuple[SelectedBy, np.ndarray | None, float]] = []
+    if prefer_ne is not None:
+        references.append(("preferred", np.asarray(prefer_ne, dtype=float)[:2], config.track_gate_m))
     if track_ne is not None:
         references.append(("track", np.asarray(track_ne, dtype=float)[:2], config.track_gate_m))
     if expected_ned is not None:
@@ -162,6 +169,10 @@ def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, i
             return GoalEstimate(best.goal_ned, best.goal_px, best.detection, best.depth_m, best.method,
                                 selected_by)
     return None
+
+
+def _near_any(goal_ne: np.ndarray, points_ne: Sequence[np.ndarray], radius_m: float) -> bool:
+    return any(float(np.linalg.norm(goal_ne - np.asarray(point, dtype=float)[:2])) <= radius_m for point in points_ne)
 
 
 def stands_off_floor(detection: Detection, depth_m: np.ndarray, intrinsics: CameraIntrinsics,

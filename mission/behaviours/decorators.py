@@ -10,7 +10,7 @@ from py_trees.common import Access, Status
 
 from mission import blackboard as bb
 from mission.context import MissionContext
-from mission.schema import Step
+from mission.schema import ApproachStep, FindStep, Step
 
 
 class MissionTimeout(py_trees.decorators.Decorator):
@@ -36,7 +36,13 @@ class MissionTimeout(py_trees.decorators.Decorator):
 
 
 class StepResult(py_trees.decorators.Decorator):
-    """Pass its step's status through; say on the blackboard which step runs and log how it ended."""
+    """Pass its step's status through; say on the blackboard which step runs and log how it ended.
+
+    A step that looks for nobody (all but ``find`` and ``approach``, which say whom themselves)
+    clears what the perception looks for: a track left to run after its step is taken over by
+    whoever comes near its site (the victim, 4 m from the hospital, became the "doctor" on the
+    way to the accident, and the doctor was then taken for the victim).
+    """
 
     def __init__(self, child: py_trees.behaviour.Behaviour, ctx: MissionContext, step: Step) -> None:
         super().__init__(name=f"{step.index + 1} {step.describe()}", child=child)
@@ -45,10 +51,13 @@ class StepResult(py_trees.decorators.Decorator):
         self.start_s = 0.0
         self.board = self.attach_blackboard_client(name=self.name)
         self.board.register_key(key=bb.STEP, access=Access.WRITE)
+        self.board.register_key(key=bb.LOOK_FOR, access=Access.WRITE)
 
     def initialise(self) -> None:
         self.start_s = self.ctx.now_s()
         self.board.set(bb.STEP, self.name)
+        if not isinstance(self.step, (FindStep, ApproachStep)):
+            self.board.set(bb.LOOK_FOR, None)
 
     def update(self) -> Status:
         self.feedback_message = self.decorated.feedback_message

@@ -13,8 +13,8 @@ from py_trees.common import Status
 
 from mission import blackboard as bb
 from mission.behaviours.base import MissionBehaviour
-from mission.context import MissionContext
-from mission.geometry import clip_to_fence, standoff_point_inside
+from mission.context import MissionContext, tracked_goals_ne
+from mission.geometry import clip_to_fence, standoff_point_inside, yaw_towards_rad
 from mission.navigation.navigator import Leg, NavState
 from mission.schema import Geofence
 
@@ -28,6 +28,12 @@ SEARCH_SPREAD_CAP_M = 1.0
 COAST_TOLERANCE_M = 1.0
 SEARCH_TOLERANCE_M = 0.8
 MAX_WIDENING_M = 5.0         # the most the drift widens where a person is looked for
+# Choosing whom a site names (TargetTracked): someone nearer the site than the track by this
+# much, seen in this many frames within this long, is looked for this long before being passed over.
+NEARER_BY_M = 1.0
+NEARER_HITS = 5
+NEARER_WITHIN_S = 60.0
+PREFER_S = 25.0
 
 
 class LookFor(MissionBehaviour):
@@ -51,17 +57,95 @@ class LookFor(MissionBehaviour):
 
 
 class TargetTracked(MissionBehaviour):
-    """Succeeds while the tracker has a fresh detection of the role."""
+    """Succeeds while the tracker has a fresh detection of the role.
 
-    def __init__(self, ctx: MissionContext, role: str) -> None:
-        super().__init__(f"{role.capitalize()} tracked?", ctx, reads=(bb.target_key(role),))
+    Given the site (``near_ne``, in a find step), it also chooses whom: the person a site names
+    is the one nearest it. A track that someone the camera has seen (``NEARER_HITS`` frames, in
+    the last ``NEARER_WITHIN_S``) stands nearer the site than, by ``NEARER_BY_M``, is not the one
+    yet: the perception is asked for that person by place (``prefer_ne`` in what it looks for)
+    and the step searches on (the yaw scan turns the camera to them), for up to ``PREFER_S``.
+    Not seen again by then, they are passed over and the track is taken as it is. People known
+    to be someone else (another role's track) are never the one.
+    """
+
+    def __init__(self, ctx: MissionContext, role: str, near_ne: tuple[float, float] | None = None) -> None:
+        super().__init__(f"{role.capitalize()} tracked?", ctx, reads=(bb.target_key(role), bb.LOOK_FOR),
+                         writes=(bb.LOOK_FOR,) if near_ne is not None else ())
         self.role = role
+        self.near_ne = None if near_ne is None else np.asarray(near_ne, dtype=float)
+        self.preferring: tuple[np.ndarray, float, np.ndarray] | None = None   # (whom, since when, held where)
+        self.passed_over: list[np.ndarray] = []
 
     def update(self) -> Status:
         target = self.read(bb.target_key(self.role)) or {}
         state = target.get("state", "unseen")
         self.feedback_message = state
-        return Status.SUCCESS if state == TRACKING else Status.FAILURE
+        if self.preferring is not None:
+            return self._choosing(target, state)
+        if state != TRACKING:
+            return Status.FAILURE
+        if self.near_ne is None or target.get("goal_ned") is None:
+            return Status.SUCCESS
+        nearer_ne = self._someone_nearer(np.asarray(target["goal_ned"], dtype=float)[:2])
+        if nearer_ne is None:
+            return Status.SUCCESS
+        self.preferring = (nearer_ne, self.now_s(), self.position_ned())
+        self.ctx.record(event="someone nearer", role=self.role, at_ne=[round(float(v), 2) for v in nearer_ne])
+        self._prefer(nearer_ne)
+        return self._choosing(target, state)
+
+    def _choosing(self, target: dict, state: str) -> Status:
+        """Turned on the spot towards the person preferred, until the perception has them (or the
+        time is up and they are passed over)."""
+        assert self.preferring is not None
+        prefer_ne, since_s, hold_ned = self.preferring
+        goal_ned = target.get("goal_ned")
+        if state == TRACKING and goal_ned is not None and float(
+                np.linalg.norm(np.asarray(goal_ned, dtype=float)[:2] - prefer_ne)) < NEARER_BY_M:
+            self.preferring = None        # the track is theirs now
+            self._prefer(None)
+            return Status.SUCCESS
+        if self.now_s() - since_s > PREFER_S:
+            self.passed_over.append(prefer_ne)     # not seen again: not there, or not a person
+            self.preferring = None
+            self._prefer(None)
+            return Status.SUCCESS if state == TRACKING else Status.FAILURE
+        if state == "tentative":
+            return Status.FAILURE   # the search holds its heading while a sighting is confirmed
+        # hover where the choice began, facing them: the camera must see who stands there
+        hold_ned, _ = self.held_point(hold_ned, since_s)
+        self.ctx.link.send_position_target_ned(hold_ned, yaw_rad=yaw_towards_rad(hold_ned, np.array([*prefer_ne, 0.0])))
+        self.feedback_message = (f"someone stands nearer the site, at ({prefer_ne[0]:.1f}, {prefer_ne[1]:.1f}): "
+                                 "turning to them")
+        return Status.RUNNING
+
+    def _someone_nearer(self, track_ne: np.ndarray) -> np.ndarray | None:
+        """The person nearest the site, if they stand nearer it than the track by ``NEARER_BY_M``."""
+        assert self.near_ne is not None
+        look_for = self.read(bb.LOOK_FOR) or {}
+        radius_m = float(look_for.get("radius_m", math.inf))
+        others_ne = [goal for goal in tracked_goals_ne(exclude_role=self.role)]
+        track_m = float(np.linalg.norm(track_ne - self.near_ne))
+        best: tuple[float, np.ndarray] | None = None
+        for place_ne in self.ctx.people.recent_ne(self.now_s(), NEARER_WITHIN_S, min_hits=NEARER_HITS):
+            place_ne = np.asarray(place_ne, dtype=float)
+            site_m = float(np.linalg.norm(place_ne - self.near_ne))
+            if (site_m > radius_m or site_m > track_m - NEARER_BY_M
+                    or float(np.linalg.norm(place_ne - track_ne)) < NEARER_BY_M
+                    or any(float(np.linalg.norm(place_ne - other)) < NEARER_BY_M
+                           for other in (*others_ne, *self.passed_over))):
+                continue
+            if best is None or site_m < best[0]:
+                best = (site_m, place_ne)
+        return None if best is None else best[1]
+
+    def _prefer(self, prefer_ne: np.ndarray | None) -> None:
+        look_for = self.read(bb.LOOK_FOR)
+        if not look_for or look_for.get("role") != self.role:
+            return
+        wanted = None if prefer_ne is None else [round(float(prefer_ne[0]), 2), round(float(prefer_ne[1]), 2)]
+        if look_for.get("prefer_ne") != wanted:
+            self.board.set(bb.LOOK_FOR, {**look_for, "prefer_ne": wanted})
 
 
 class CoastToLastKnownGoal(MissionBehaviour):
