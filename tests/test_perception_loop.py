@@ -36,7 +36,8 @@ def _goal_ne(box: np.ndarray) -> np.ndarray:
 
 
 def _targets(boxes: list[np.ndarray | None], site_ne: np.ndarray | None = None,
-             radius_m: float | None = None) -> list[dict]:
+             radius_m: float | None = None, prefer_from: int | None = None,
+             prefer_ne: np.ndarray | None = None) -> list[dict]:
     """The target after each frame, one frame showing each box in turn."""
     def capture(pose, t_s) -> Capture:
         return Capture(np.full((INTRINSICS.height, INTRINSICS.width, 3), 90, np.uint8), DEPTH_M)
@@ -48,6 +49,8 @@ def _targets(boxes: list[np.ndarray | None], site_ne: np.ndarray | None = None,
     targets = []
     try:
         for frame in range(len(boxes) + 1):
+            if prefer_from is not None and frame >= prefer_from and prefer_ne is not None:
+                look_for = {**look_for, "prefer_ne": prefer_ne.tolist()}
             result = loop.offer(TELEMETRY, frame * loop.frame_period_s, look_for)
             if result is not None:
                 targets.append(result.targets["victim"])
@@ -116,3 +119,15 @@ def test_one_box_elsewhere_does_not_drag_a_confirmed_track():
     taken = _targets([LEFT_BOX] * CONFIRM_FRAMES + [RIGHT_BOX] * (TAKEOVER_FRAMES + CONFIRM_FRAMES))
     assert taken[-1]["state"] == "tracking"
     assert np.linalg.norm(np.asarray(taken[-1]["goal_ned"][:2]) - right_ne) < 0.5
+
+
+def test_the_person_asked_for_by_place_takes_the_track_over_at_once():
+    # the find step asks for the one on the right (nearer the site, seen earlier): the first
+    # frame that shows them starts their track, with no takeover count, and it is confirmed as usual
+    right_ne = _goal_ne(RIGHT_BOX)
+    both = [LEFT_BOX] * CONFIRM_FRAMES + [RIGHT_BOX] * CONFIRM_FRAMES
+    targets = _targets(both, prefer_from=CONFIRM_FRAMES, prefer_ne=right_ne + 0.3)
+    assert targets[CONFIRM_FRAMES - 1]["state"] == "tracking"
+    assert targets[CONFIRM_FRAMES]["state"] == "tentative"
+    assert targets[-1]["state"] == "tracking"
+    assert np.linalg.norm(np.asarray(targets[-1]["goal_ned"][:2]) - right_ne) < 0.1

@@ -112,6 +112,25 @@ def test_track_continuity_beats_the_site():
     assert goal.detection is DETECTIONS[2] and goal.selected_by == "track"
 
 
+def test_the_person_asked_for_by_place_beats_the_track():
+    goal = select_target(DETECTIONS, DEPTH, INTRINSICS, POSE, expected_ned=np.array([5.8, 3.2, 0.0]),
+                         track_ne=np.array([3.3, 1.2]), prefer_ne=np.array([4.2, -0.4]), config=CONFIG)
+    assert goal.detection is DETECTIONS[0] and goal.selected_by == "preferred"
+    # nobody where they were asked for: the track goes on
+    goal = select_target(DETECTIONS, DEPTH, INTRINSICS, POSE, track_ne=np.array([3.3, 1.2]),
+                         prefer_ne=np.array([9.0, -5.0]), config=CONFIG)
+    assert goal.detection is DETECTIONS[2] and goal.selected_by == "track"
+
+
+def test_someone_known_as_another_role_is_never_the_target():
+    # the person at the site is the doctor already: the victim is not them, even at their site
+    goal = select_target(DETECTIONS, DEPTH, INTRINSICS, POSE, expected_ned=np.array([5.8, 3.2, 0.0]),
+                         exclude_ne=[np.array([5.5, 3.1])], config=CONFIG)
+    assert goal is not None and goal.detection is not DETECTIONS[1]
+    assert select_target(DETECTIONS[1:2], DEPTH, INTRINSICS, POSE, exclude_ne=[np.array([5.5, 3.1])],
+                         config=CONFIG) is None
+
+
 def test_confidence_breaks_a_near_tie_at_the_site():
     # Roughly equidistant from (3.5, 0.38): the 0.9 person at 0.77 m, the 0.8 person at 0.80 m.
     site = np.array([3.5, 0.38, 0.0])
