@@ -2,7 +2,7 @@
 
 Each tick it copies the vehicle's telemetry onto the blackboard, hands the pose to the
 perception loop and posts its latest targets, ticks the tree, and writes the tick to
-``tree.jsonl``. It ends when the tree does (the mission flown, or the safe state reached), on
+``tree.jsonl.gz``. It ends when the tree does (the mission flown, or the safe state reached), on
 SIGINT/SIGTERM (the vehicle is sent to RTL or LAND first), or when ``max_duration_s`` runs out.
 
 With a ``lockstep`` (a dry run's built-in SITL, :mod:`sim.sitl.lockstep`) the tick runs on the
@@ -235,7 +235,8 @@ class Executive:
         here_ned = np.asarray(telemetry.position_ned, dtype=float)
         near_person = any(float(np.linalg.norm(np.asarray(person_ne) - here_ned[:2])) < NEAR_PERSON_M
                           for person_ne in self.ctx.people.people_ne(self.ctx.now_s()))
-        correction_ne = self.drift.fed(fix, CAREFUL_STEP_M if near_person else FREE_STEP_M)
+        correction_ne = self.drift.fed(fix, CAREFUL_STEP_M if near_person else FREE_STEP_M,
+                                       now_s=float(telemetry.vehicle_time_s))
         if correction_ne is None:
             return
         try:

@@ -27,7 +27,7 @@ A camera without depth, a featureless field, or a drift of zero in the mission l
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -55,6 +55,7 @@ UNTAKEN_SHARE = 0.5           # of a correction sent to the autopilot, this much
 # The drift declared for the vehicle bounds how far its estimate can have gone: a fix that puts
 # it farther than this many times the declared rate times the time since the start (and
 # PLAUSIBLE_SLACK_M) is a false match, however well it scored, and is dropped.
+SENT_MEMORY_S = 30.0          # corrections sent are remembered this long (a frame is never older)
 PLAUSIBLE_FACTOR = 3.0
 PLAUSIBLE_SLACK_M = 0.3
 
@@ -138,6 +139,7 @@ class DriftFilter:
         self.fixes = 0
         self.implausible = 0
         self.largest_step_m = 0.0
+        self._sent: list[tuple[float, np.ndarray]] = []   # (vehicle time, correction) sent to the autopilot
 
     @property
     def enabled(self) -> bool:
@@ -180,7 +182,7 @@ class DriftFilter:
         self.P = 0.5 * (self.P + self.P.T)
         self.fixes += 1
 
-    def fed(self, fix: Fix, max_step_m: float = CAREFUL_STEP_M) -> np.ndarray | None:
+    def fed(self, fix: Fix, max_step_m: float = CAREFUL_STEP_M, now_s: float | None = None) -> np.ndarray | None:
         """Fold in a fix that goes to the autopilot's EKF: returns the correction to send (the
         offset's estimate beyond the applied one, at most ``max_step_m``). The EKF corrects its
         estimate by it, so the filter takes it off its own; how much of it the EKF took is not
@@ -191,16 +193,26 @@ class DriftFilter:
         measured. With a rate, every correction would also carry the drift the filter expects
         since the last one, and that drift, sent to the EKF, is what the next fix measures: a
         loop that feeds itself (a rate learnt once, wrongly, runs the estimate away). The rate
-        stays unknown, as wide as the declared drift, and only widens the next match's window."""
+        stays unknown, as wide as the declared drift, and only widens the next match's window.
+
+        A fix is of its frame's moment, and the frame may be a second or more old by the time
+        its match is done (a loaded host, a slow detector): corrections sent since then were not
+        in what it saw, so they come off what it measured before it is folded in. Folded as they
+        were, each late fix asked again for what had been sent, and the corrections fed on
+        themselves (a default dry run under load corrected 3.7 m with no drift at all and flew
+        into the partition wall). ``now_s`` (vehicle time) stamps the correction sent."""
         if not self.plausible(fix):
             return None
         self._forget_rate()
-        self._fold(fix)
+        since_ne = sum((sent_ne for sent_s, sent_ne in self._sent if sent_s > fix.time_s), np.zeros(2))
+        self._fold(replace(fix, offset_ne=np.asarray(fix.offset_ne, dtype=float) - since_ne))
         correction_ne = self.x[:2] - self.applied_ne
         step_m = float(np.linalg.norm(correction_ne))
         if step_m > max_step_m:       # the rest stays the filter's, for the next fixes to send
             correction_ne = correction_ne * (max_step_m / step_m)
         self.corrected_ne = self.corrected_ne + correction_ne
+        sent_s = fix.time_s if now_s is None else now_s
+        self._sent = [(t_s, c_ne) for t_s, c_ne in self._sent if t_s > sent_s - SENT_MEMORY_S] + [(sent_s, correction_ne)]
         self.x[:2] = self.x[:2] - correction_ne
         self._forget_rate()
         self.P[:2, :2] += np.outer(correction_ne, correction_ne) * UNTAKEN_SHARE ** 2
