@@ -9,7 +9,6 @@ temporary directory that is removed afterwards.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 import tempfile
@@ -22,7 +21,9 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from mission.dryrun import dry_run  # noqa: E402
+from mission.inspect.history import read_history  # noqa: E402
 from mission.loader import load_mission  # noqa: E402
+from mission.statuslog import TREE_LOG  # noqa: E402
 from perception.camera import CameraIntrinsics  # noqa: E402
 
 MISSIONS = ("missions/accident_response.yaml", "missions/search_and_locate.yaml")
@@ -46,7 +47,7 @@ def main() -> None:
                 began = time.monotonic()
                 summary = dry_run(mission, Path(log_dir), speedup=args.speedup, seed=seed, intrinsics=intrinsics)
                 walls.append(time.monotonic() - began)
-                tick_ms.extend(_tick_durations_ms(Path(log_dir) / "tree.jsonl"))
+                tick_ms.extend(_tick_durations_ms(Path(log_dir) / TREE_LOG))
             ok = (summary["outcome"] == "succeeded"
                   and min(summary["closest_horizontal_approach_m"].values()) >= 0.95)
             successes += ok
@@ -68,8 +69,7 @@ def main() -> None:
 
 
 def _tick_durations_ms(path: Path) -> list[float]:
-    with open(path, encoding="utf-8") as file:
-        return [json.loads(line)["duration_ms"] for line in file if line.strip()]
+    return read_history(path).durations_ms
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from mission.inspect.html import save_html  # noqa: E402
 from mission.inspect.logdir import open_log_dir  # noqa: E402
 from mission.inspect.plot import save_plot  # noqa: E402
 from mission.inspect.report import at_time, report  # noqa: E402
-from mission.statuslog import TREE_LOG  # noqa: E402
+from mission.statuslog import tree_log_path  # noqa: E402
 
 
 def timed(what: str, rows: list, fn, *args):
@@ -52,7 +52,9 @@ def main() -> None:
     for what, cpu_s, wall_s in rows:
         print(f"| {what} | {cpu_s:.2f} | {wall_s:.2f} |")
     print("\n| file | size |\n|---|---|")
-    print(f"| tree.jsonl (input) | {(args.log_dir / TREE_LOG).stat().st_size / 1e6:.1f} MB |")
+    tree_log = tree_log_path(args.log_dir)
+    assert tree_log is not None
+    print(f"| {tree_log.name} (input) | {tree_log.stat().st_size / 1e6:.2f} MB |")
     for name, size in sizes.items():
         print(f"| {name} | {size / 1e3:.0f} kB |")
 

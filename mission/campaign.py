@@ -29,6 +29,8 @@ from typing import Iterable
 
 import numpy as np
 
+from mission.statuslog import TLOG, TREE_LOG
+
 log = logging.getLogger(__name__)
 
 PERCEPTION_LOSS = "perception loss"
@@ -48,7 +50,7 @@ CAUSES = (PERCEPTION_LOSS, CONTROLLER_TRACKING, COMMUNICATION_DROPOUT, COMMAND_R
           GEOFENCE, PREFLIGHT, OUT_OF_TIME, NO_WAY, BACKED_OFF, WRONG_TARGET, COLLISION, CRASH)
 KEEP_LOGS = ("all", "failed", "none")
 # What a run's bulky logs are: kept only where someone will read them.
-BULKY_LOGS = ("tree.jsonl", "telemetry.tlog")
+BULKY_LOGS = (TREE_LOG, TLOG)
 PERCEPTION_WORDS = ("no goal", "unseen", "found", "coast", "lost", "blind")
 
 

@@ -15,6 +15,7 @@ from mission.campaign import (COMMUNICATION_DROPOUT, CONTROLLER_TRACKING, LOW_BA
 from mission.cli import main
 from mission.dryrun import REPORTED_SOURCE
 from mission.invariants import read_tlog
+from mission.statuslog import TREE_LOG, read_tree_log
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
 
@@ -101,8 +102,7 @@ def test_a_camera_dropout_over_the_search_is_a_perception_loss(tmp_path):
     assert blind.violations == []
     log_dir = Path(blind.log_dir)
     assert json.loads((log_dir / "summary.json").read_text())["frames_perceived"] > 5    # frames came, all dark
-    states = {board.get("/targets/doctor", {}).get("state")
-              for board in (json.loads(line)["blackboard"] for line in open(log_dir / "tree.jsonl"))}
+    states = {tick["blackboard"].get("/targets/doctor", {}).get("state") for tick in read_tree_log(log_dir / TREE_LOG)}
     assert states <= {None, "unseen"}
 
 

@@ -24,7 +24,7 @@ import yaml
 from py_trees.common import Status
 
 from btlog_reader import read_btlog
-from log_schema import schema_validator
+from log_schema import raw_log_lines, schema_validator, snapshot_lines
 from mission.cli import main
 from mission.dryrun import dry_run
 from mission.inspect.html import map_png, page_data, render_page
@@ -72,7 +72,8 @@ def flown(request, tmp_path_factory) -> Path:
 
 
 def raw_lines(log_dir: Path) -> list[dict]:
-    return [json.loads(line) for line in (log_dir / TREE_LOG).read_text(encoding="utf-8").splitlines()]
+    """Every tick as a whole snapshot, decoded from the status log by the tests' own reader."""
+    return snapshot_lines(log_dir / TREE_LOG)
 
 
 def raw_status_changes(lines: list[dict]) -> list[tuple[float, int, str, str | None]]:
@@ -89,11 +90,16 @@ def raw_status_changes(lines: list[dict]) -> list[tuple[float, int, str, str | N
 
 def test_every_line_of_the_status_log_fits_the_schema(flown):
     validator = schema_validator()
-    lines = raw_lines(flown)
-    assert len(lines) > 100
-    for line in lines:
+    written = raw_log_lines(flown / TREE_LOG)
+    assert len(written) > 100
+    for line in written:
         validator.validate(line)
-    assert lines[0]["blackboard"]["/vehicle/position_ok"] is True
+    assert raw_lines(flown)[0]["blackboard"]["/vehicle/position_ok"] is True
+    # a keyframe every 10 s carries the whole state; between them only what changed
+    keyframes = [line for line in written[1:] if line.get("keyframe")]
+    assert len(keyframes) >= (written[-1]["time_s"] - written[1]["time_s"]) // 10
+    assert all(len(line["changes"]) == len(written[0]["nodes"]) for line in keyframes)
+    assert sum(len(line["changes"]) for line in written[1:]) < len(written) * len(written[0]["nodes"]) / 10
 
 
 def test_inspect_reports_steps_fallbacks_closest_approach_and_timeline(flown, capsys):
@@ -162,7 +168,7 @@ def test_html_page_is_self_contained_small_and_rebuilds_every_tick(flown, tmp_pa
     assert "<link" not in page and "data:image/png;base64," in page
     png = base64.b64decode(re.search(r"data:image/png;base64,([A-Za-z0-9+/=]+)", page).group(1))
     assert png[:4] == b"\x89PNG"
-    assert len(page) < (flown / TREE_LOG).stat().st_size / 5
+    assert len(page) < sum(len(json.dumps(line)) for line in raw_lines(flown)) / 5
     # the changes the page carries rebuild the last line exactly
     data = json.loads(html.unescape(re.search(
         r'<script id="flight-data" type="application/json">(.*?)</script>', page, re.S).group(1)).replace("<\\/", "</"))

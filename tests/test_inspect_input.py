@@ -2,7 +2,9 @@
 the schema, the tree and blackboard at a time, and one clear line for every kind of bad log."""
 from __future__ import annotations
 
+import gzip
 import json
+import zlib
 import xml.etree.ElementTree as ET
 
 import py_trees
@@ -13,9 +15,9 @@ from mission.cli import main
 from mission.inspect.history import read_history
 from mission.inspect.logdir import open_log_dir
 from mission.inspect.report import at_time
-from mission.statuslog import SUMMARY, TREE_LOG, TreeLog, node_type, write_summary
+from mission.statuslog import SNAPSHOT_TREE_LOG, SUMMARY, TREE_LOG, TreeLog, node_type, write_summary
 from btlog_reader import read_btlog
-from log_schema import schema_validator
+from log_schema import raw_log_lines, schema_validator
 
 TICK_S = 0.1
 
@@ -66,14 +68,18 @@ def write_log(log_dir, ticks: int = 6) -> py_trees.behaviour.Behaviour:
 def test_the_status_log_validates_against_the_schema_and_names_node_types(tmp_path):
     root = write_log(tmp_path)
     validator = schema_validator()
-    lines = [json.loads(line) for line in (tmp_path / TREE_LOG).read_text().splitlines()]
-    for line in lines:
+    header, *ticks = raw_log_lines(tmp_path / TREE_LOG)
+    for line in (header, *ticks):
         validator.validate(line)
-    by_name = {node["name"]: node for node in lines[0]["nodes"]}
+    by_name = {node["name"]: node for node in header["nodes"]}
     assert by_name["Root"]["type"] == "selector_without_memory" == node_type(root)
     assert by_name["Work"]["type"] == "sequence_with_memory"
     assert by_name["Root"]["parent"] is None and by_name["Count"]["parent"] == by_name["Work"]["id"]
-    assert lines[0]["blackboard"] == {"/test/count": 1} and lines[2]["blackboard"] == {"/test/count": 3}
+    assert ticks[0]["blackboard"] == {"/test/count": 1} and ticks[2]["blackboard"] == {"/test/count": 3}
+    # the first tick is a keyframe (every node); the next ones carry only the counter's change
+    assert ticks[0]["keyframe"] and len(ticks[0]["changes"]) == len(header["nodes"])
+    assert [change[0] for change in ticks[1]["changes"]] == [by_name["Count"]["id"]]
+    assert "ticked" in ticks[0] and "ticked" not in ticks[2]
 
 
 def test_history_keeps_changes_only_and_rebuilds_any_tick(tmp_path):
@@ -117,23 +123,33 @@ def _fails_with(argv: list[str], capsys, *expected: str) -> str:
 
 def test_missing_or_unreadable_log_dirs_are_one_line_errors(tmp_path, capsys):
     _fails_with(["inspect", str(tmp_path / "nowhere")], capsys, "nowhere", "no such log directory")
-    _fails_with(["inspect", str(tmp_path)], capsys, "not a flight log: no tree.jsonl")
+    _fails_with(["inspect", str(tmp_path)], capsys, "not a flight log: no tree.jsonl.gz")
     write_log(tmp_path)
     (tmp_path / SUMMARY).write_text("{not json", encoding="utf-8")
     _fails_with(["inspect", str(tmp_path)], capsys, "summary.json:1", "not JSON")
 
 
 @pytest.mark.parametrize("corrupt, where", [
-    (lambda lines: lines[:2] + ["{\"time_s\": 1.2, \"tick\""] + lines[3:], "tree.jsonl:3: not JSON"),
-    (lambda lines: lines[:1] + [lines[1].replace('"RUNNING"', '"BUSY"')] + lines[2:], "tree.jsonl:2: status"),
-    (lambda lines: [lines[0].replace('"blackboard"', '"board"')] + lines[1:], "tree.jsonl:1: blackboard: missing"),
+    (lambda lines: lines[:2] + ["{\"time_s\": 1.2, \"tick\""] + lines[3:], "tree.jsonl.gz:3: not JSON"),
+    (lambda lines: lines[:2] + [lines[2].replace('"RUNNING"', '"BUSY"')] + lines[3:], "tree.jsonl.gz:3: status"),
+    (lambda lines: lines[:1] + [lines[1].replace('"blackboard"', '"board"')] + lines[2:],
+     "tree.jsonl.gz:2: blackboard: missing"),
+    (lambda lines: [lines[0].replace('"nodes"', '"tree"')] + lines[1:], "tree.jsonl.gz:1: nodes"),
+    (lambda lines: lines[:1], "the status log is empty"),
     (lambda lines: [], "the status log is empty"),
 ])
 def test_a_corrupt_status_log_names_its_line(tmp_path, capsys, corrupt, where):
     write_log(tmp_path)
     path = tmp_path / TREE_LOG
-    path.write_text("\n".join(corrupt(path.read_text().splitlines())) + "\n", encoding="utf-8")
+    lines = gzip.decompress(path.read_bytes()).decode().splitlines()
+    path.write_bytes(gzip.compress(("\n".join(corrupt(lines)) + "\n").encode()))
     _fails_with(["inspect", str(tmp_path)], capsys, where)
+
+
+def test_a_status_log_that_is_not_gzip_is_one_line(tmp_path, capsys):
+    write_log(tmp_path)
+    (tmp_path / TREE_LOG).write_text("{}\n", encoding="utf-8")
+    _fails_with(["inspect", str(tmp_path)], capsys, "tree.jsonl.gz", "not a gzip stream")
 
 
 def test_bad_options_are_one_line_errors(tmp_path, capsys):
@@ -150,8 +166,10 @@ def test_a_flight_cut_short_still_reads(tmp_path, capsys):
     write_log(tmp_path)
     (tmp_path / SUMMARY).unlink()
     path = tmp_path / TREE_LOG
-    text = path.read_text()
-    path.write_text(text[:-40], encoding="utf-8")
+    # killed mid-flight: the gzip stream never finished, its last line half written and flushed
+    text = gzip.decompress(path.read_bytes())
+    unfinished = zlib.compressobj(6, zlib.DEFLATED, 31)
+    path.write_bytes(unfinished.compress(text[:-40]) + unfinished.flush(zlib.Z_SYNC_FLUSH))
     assert main(["inspect", str(tmp_path), "--at", "10"]) == 0
     out = capsys.readouterr().out
     assert " at +0.4 s (tick 4," in out.splitlines()[0], out   # tick 5 was cut short
@@ -177,8 +195,8 @@ def synthetic_coast_log(log_dir) -> None:
                                  "status": status, "message": message, "ticked": True}
                                 for i, ((name, cls, kind, parent), (status, message))
                                 in enumerate(zip(nodes, statuses))]})
-    log_dir.mkdir(exist_ok=True)
-    (log_dir / TREE_LOG).write_text("".join(json.dumps(line) + "\n" for line in lines), encoding="utf-8")
+    log_dir.mkdir(exist_ok=True)    # in the older format (a whole snapshot a line): it still reads
+    (log_dir / SNAPSHOT_TREE_LOG).write_text("".join(json.dumps(line) + "\n" for line in lines), encoding="utf-8")
     write_summary(log_dir / SUMMARY, {"mission": "coast", "outcome": "aborted", "plans": [], "steps": [
         {"name": "3 find victim", "start_s": 10.0, "time_s": 14.0, "result": "failed", "message": "gave up"}]})
 
@@ -186,7 +204,7 @@ def synthetic_coast_log(log_dir) -> None:
 def test_coasting_is_reported_with_its_duration_and_why_it_stopped(tmp_path, capsys):
     synthetic_coast_log(tmp_path)
     validator = schema_validator()
-    for line in (tmp_path / TREE_LOG).read_text().splitlines():
+    for line in (tmp_path / SNAPSHOT_TREE_LOG).read_text().splitlines():
         validator.validate(json.loads(line))
     assert main(["inspect", str(tmp_path)]) == 0
     out = capsys.readouterr().out

@@ -12,7 +12,7 @@ import pytest
 from mission.dryrun import LOCKSTEP_START_S, dry_run
 from mission.loader import load_mission
 from mission.perception_loop import FRAME_RATE_HZ
-from mission.statuslog import read_tree_log
+from mission.statuslog import TREE_LOG, read_tree_log
 from perception.camera import CameraIntrinsics
 from sim.sitl.lockstep import Lockstep
 
@@ -54,7 +54,7 @@ def fly(mission, log_dir: Path, *, loaded: bool) -> tuple[dict, list[dict]]:
         summary = dry_run(mission, log_dir, speedup=50.0, seed=3, intrinsics=CAMERA)
     finally:
         stop.set()
-    return summary, read_tree_log(log_dir / "tree.jsonl")
+    return summary, read_tree_log(log_dir / TREE_LOG)
 
 
 @pytest.fixture(scope="module")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+import gzip
 import json
 import os
 import signal
@@ -12,7 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from common.errors import InputError
 from mission.cli import main
+from mission.statuslog import TREE_LOG, read_tree_log
 
 MISSION = "missions/accident_response.yaml"
 
@@ -59,7 +62,7 @@ def test_sigint_brings_the_vehicle_to_rtl_and_closes_the_logs(tmp_path):
         [sys.executable, "-m", "mission.cli", "dry-run", MISSION, "--speedup", "20", "--quiet",
          "--camera-size", "160x120", "--detector", "oracle", "--log-dir", str(tmp_path)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(Path.cwd())})
-    tree_log = tmp_path / "tree.jsonl"
+    tree_log = tmp_path / TREE_LOG
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not _running(tree_log, "Fly to hospital"):
         time.sleep(0.1)  # wait until the vehicle is flying the mission
@@ -68,24 +71,20 @@ def test_sigint_brings_the_vehicle_to_rtl_and_closes_the_logs(tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["outcome"] == "interrupted" and summary["reason"] == "interrupted by a signal"
     assert summary["vehicle_at_end"]["mode"] == "RTL"
-    lines = tree_log.read_text().splitlines()
-    json.loads(lines[-1])  # the last line is whole: the log was closed, not cut
+    # the log was closed, not cut: the gzip stream is whole, and so is its last line
+    lines = gzip.decompress(tree_log.read_bytes()).decode().splitlines()
+    json.loads(lines[-1])
 
 
 def _running(tree_log: Path, name: str) -> bool:
-    """Whether the last whole line of the tree log has ``name`` RUNNING."""
+    """Whether the status log written so far has ``name`` RUNNING at its last tick."""
     if not tree_log.exists():
         return False
-    with open(tree_log, "rb") as file:
-        file.seek(max(0, tree_log.stat().st_size - 40000))
-        lines = file.read().decode("utf-8", "replace").splitlines()
-    for line in reversed(lines[1:]):
-        try:
-            tick = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # the line being written
-        return any(n["name"] == name and n["status"] == "RUNNING" for n in tick["nodes"])
-    return False
+    try:
+        ticks = read_tree_log(tree_log)
+    except InputError:
+        return False    # nothing whole written yet
+    return any(n["name"] == name and n["status"] == "RUNNING" for n in ticks[-1]["nodes"])
 
 
 def test_dry_run_against_an_external_autopilot_with_stock_parameters_is_refused_preflight(tmp_path, capsys):

@@ -13,7 +13,7 @@ from sim.render import Renderer
 from sim.world import load_world
 
 from mission.cli import main
-from mission.statuslog import read_tree_log
+from mission.statuslog import TREE_LOG, read_tree_log
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
 
@@ -53,7 +53,7 @@ def test_accident_response_succeeds_and_keeps_the_standoff(accident_log):
 
 def test_log_directory_has_mission_tree_log_and_tlog(accident_log):
     assert (accident_log / "mission.yaml").read_text().startswith("# Handover")
-    ticks = read_tree_log(accident_log / "tree.jsonl")
+    ticks = read_tree_log(accident_log / TREE_LOG)
     assert len(ticks) > 100
     first = ticks[0]
     assert {"time_s", "tick", "duration_ms", "nodes", "blackboard"} <= set(first)
@@ -76,7 +76,7 @@ def test_search_and_locate_coasts_while_hidden_then_reacquires(tmp_path):
     assert dry_run("missions/search_and_locate.yaml", tmp_path, speedup=SPEEDUP / 2) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert_flown_safely(summary)
-    ticks = read_tree_log(tmp_path / "tree.jsonl")
+    ticks = read_tree_log(tmp_path / TREE_LOG)
 
     def status(tick: dict, name: str) -> set[str]:
         return {n["status"] for n in tick["nodes"] if n["name"] == name}

@@ -12,7 +12,7 @@ import numpy as np
 from mission.dryrun import dry_run
 from mission.loader import load_mission
 from mission.outcome import exit_code
-from mission.statuslog import read_tree_log
+from mission.statuslog import TREE_LOG, read_tree_log
 from perception.camera import CameraIntrinsics
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]   # whole flights through the built-in SITL
@@ -91,7 +91,7 @@ def test_battery_below_minimum_flies_home_and_lands(tmp_path):
     steps = {s["name"]: s["result"] for s in summary["steps"]}
     assert "preempted" in steps.values() and "4 return to launch" not in steps
     # no hold on a low battery: the return is under way in the tick the guard tripped
-    ticks = read_tree_log(tmp_path / "log" / "tree.jsonl")
+    ticks = read_tree_log(tmp_path / "log" / TREE_LOG)
     tripped = next(t for t in ticks if any(n["name"].startswith("Battery above") and n["status"] == "FAILURE"
                                            for n in t["nodes"]))
     returning = next(t for t in ticks if any(n["name"] == "Fly home (safe state)" and n["status"] == "RUNNING"

@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--speedup", type=float, default=20.0, help="built-in SITL speed-up (default 20)")
     parser.add_argument("--first-seed", type=int, default=0, help="seed of the first run (default 0)")
     parser.add_argument("--keep-logs", default="failed", choices=("all", "failed", "none"),
-                        help="keep tree.jsonl and telemetry.tlog of all runs, failed ones only (default) or none")
+                        help="keep tree.jsonl.gz and telemetry.tlog of all runs, failed ones only (default) or none")
     parser.add_argument("--max-duration", type=float, default=1800.0,
                         help="simulated seconds a run may take before it is stopped (default 1800)")
     parser.add_argument("--max-wall", type=float, metavar="S",

@@ -30,7 +30,7 @@ from mission.behaviours.find import TargetTracked
 from mission.inspect.episodes import GUARD_CLASSES
 from mission.inspect.history import TreeHistory
 from mission.inspect.logdir import FlightLog
-from mission.statuslog import TREE_LOG
+from mission.statuslog import tree_log_path
 
 MAGIC = b"BTCPP4-FileLogger2"
 PROTOCOL = 1
@@ -124,7 +124,8 @@ def start_epoch_us(log: FlightLog) -> int:
         if len(stamp) == 8:
             return struct.unpack(">Q", stamp)[0]
     wall_s = float(log.summary.get("wall_s", 0.0))
-    return round(((log.path / TREE_LOG).stat().st_mtime - wall_s) * 1e6)
+    tree_log = tree_log_path(log.path)
+    return round(((tree_log.stat().st_mtime if tree_log is not None else 0.0) - wall_s) * 1e6)
 
 
 def save_btlog(log: FlightLog, path: Path) -> None:

@@ -1,15 +1,17 @@
-"""A flight's ``tree.jsonl`` read into changes: what each behaviour did, tick by tick, kept small.
+"""A flight's status log read into changes: what each behaviour did, tick by tick, kept small.
 
-Every line of the log is a whole snapshot of the tree; a long flight has thousands of them, with
-almost nothing changing from one to the next. :func:`read_history` streams the file once and
-keeps only the changes (a node's status or feedback message, which nodes a tick visited, the
-blackboard keys the line says changed), from which any tick's full state is rebuilt.
+The log (``mission.statuslog``) already holds only what changed each tick; an older log holds a
+whole snapshot of the tree a line, with almost nothing changing from one to the next. Either
+way :func:`read_history` reads the file once and keeps only the changes (a node's status or
+feedback message, which nodes a tick visited, the blackboard keys that changed), from which any
+tick's full state is rebuilt.
 """
 from __future__ import annotations
 
 import bisect
 import json
 import logging
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,8 @@ STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
 log = logging.getLogger(__name__)
 
 _LINE_KEYS = ("time_s", "tick", "duration_ms", "nodes", "blackboard")
+_UNSET = object()
+_COMPACT_KEYS = ("time_s", "tick", "duration_ms", "changes", "blackboard")
 _NODE_KEYS = ("id", "name", "class", "parent", "status", "message", "ticked")
 
 
@@ -106,56 +110,133 @@ class TreeHistory:
 
 
 def read_history(path: Path) -> TreeHistory:
-    """Read ``tree.jsonl``; a line that is not a tick snapshot raises InputError naming it.
+    """Read a status log (``tree.jsonl.gz``, or an older ``tree.jsonl`` of whole snapshots); a
+    line that is not what its format says raises InputError naming it.
 
     A last line without its newline is a write the end of the flight cut short: it is left out.
     """
-    history: TreeHistory | None = None
-    previous: dict[int, tuple[str, str]] = {}
-    previous_ticked: frozenset[int] | None = None
+    from mission.statuslog import FORMAT, read_lines
+
     try:
-        file = open(path, encoding="utf-8")
-    except OSError as error:
-        raise InputError(f"cannot read: {error.strerror}", file=path) from None
-    with file:
-        for line_number, text in enumerate(file, start=1):
-            if not text.strip():
+        lines = read_lines(path)
+    except (OSError, zlib.error) as error:
+        reason = error.strerror if isinstance(error, OSError) else f"not a gzip stream ({error})"
+        raise InputError(f"cannot read: {reason}", file=path) from None
+    reader: _CompactReader | _SnapshotReader | None = None
+    for line_number, text in enumerate(lines, start=1):
+        if not text.strip():
+            continue
+        if not text.endswith("\n") and not _is_json(text):
+            log.warning("%s:%d: the last line was cut short; left out", path, line_number)
+            break
+        line = _parse_object(text, path, line_number)
+        if reader is None:
+            reader = _CompactReader(line, path, line_number) if line.get("format") == FORMAT else _SnapshotReader()
+            if isinstance(reader, _CompactReader):
                 continue
-            if not text.endswith("\n") and not _is_json(text):
-                log.warning("%s:%d: the last line was cut short; left out", path, line_number)
-                break
-            line = _parse_line(text, path, line_number)
-            if history is None:
-                history = TreeHistory(_node_infos(line["nodes"], path, line_number))
-            elif len(line["nodes"]) != len(history.nodes):
-                raise InputError(f"{len(line['nodes'])} nodes where the first line has {len(history.nodes)}",
-                                 file=path, line=line_number, field="nodes")
-            index = len(history.times_s)
-            time_s = float(line["time_s"])
-            history.times_s.append(time_s)
-            history.ticks.append(int(line["tick"]))
-            history.durations_ms.append(float(line["duration_ms"]))
-            ticked = []
-            for node in line["nodes"]:
-                node_id, status, message = node["id"], node["status"], node["message"] or ""
-                if status not in STATUSES:
-                    raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
-                before = previous.get(node_id)
-                if before != (status, message):
-                    history.changes.append(Change(index, time_s, node_id, status, message,
-                                                  before[0] if before else None))
-                    previous[node_id] = (status, message)
-                if node["ticked"]:
-                    ticked.append(node_id)
-            ticked_set = frozenset(ticked)
-            if ticked_set != previous_ticked:
-                history.ticked.append((index, ticked_set))
-                previous_ticked = ticked_set
-            if line["blackboard"]:
-                history.board.append((index, line["blackboard"]))
-    if history is None:
+        reader.add(line, path, line_number)
+    if reader is None or reader.history is None or not reader.history.times_s:
         raise InputError("the status log is empty", file=path)
-    return history
+    return reader.history
+
+
+class _CompactReader:
+    """The compact format: the tree once, then per tick what changed (``mission.statuslog``)."""
+
+    def __init__(self, header: dict, path: Path, line_number: int) -> None:
+        nodes = header.get("nodes")
+        if not isinstance(nodes, list) or not nodes:
+            raise InputError("must be a non-empty list", file=path, line=line_number, field="nodes")
+        for node in nodes:
+            missing = [key for key in ("id", "name", "class", "parent") if not isinstance(node, dict) or key not in node]
+            if missing:
+                raise InputError("a node lacks " + ", ".join(missing), file=path, line=line_number, field="nodes")
+        self.history = TreeHistory(_node_infos(nodes, path, line_number))
+        self.previous: dict[int, tuple[str, str]] = {}
+        self.previous_ticked: frozenset[int] | None = None
+        self.board: dict[str, Any] = {}
+
+    def add(self, line: dict, path: Path, line_number: int) -> None:
+        history = self.history
+        for key in _COMPACT_KEYS:
+            if key not in line:
+                raise InputError("missing", file=path, line=line_number, field=key)
+        if not isinstance(line["changes"], list):
+            raise InputError("must be a list", file=path, line=line_number, field="changes")
+        if not isinstance(line["blackboard"], dict):
+            raise InputError("must be an object", file=path, line=line_number, field="blackboard")
+        index = len(history.times_s)
+        time_s = float(line["time_s"])
+        history.times_s.append(time_s)
+        history.ticks.append(int(line["tick"]))
+        history.durations_ms.append(float(line["duration_ms"]))
+        for change in line["changes"]:
+            if not isinstance(change, list) or len(change) != 3 or not 0 <= _int(change[0]) < len(history.nodes):
+                raise InputError("each change must be [node id, status, message]", file=path, line=line_number,
+                                 field="changes")
+            node_id, status, message = int(change[0]), change[1], change[2] or ""
+            if status not in STATUSES:
+                raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
+            before = self.previous.get(node_id)
+            if before != (status, message):
+                history.changes.append(Change(index, time_s, node_id, status, message, before[0] if before else None))
+                self.previous[node_id] = (status, message)
+        if "ticked" in line:
+            ticked = frozenset(int(node_id) for node_id in line["ticked"])
+            if ticked != self.previous_ticked:
+                history.ticked.append((index, ticked))
+                self.previous_ticked = ticked
+        # a keyframe repeats every key: only those that differ are changes
+        changed = {key: value for key, value in line["blackboard"].items()
+                   if not line.get("keyframe") or self.board.get(key, _UNSET) != value}
+        self.board.update(changed)
+        if changed:
+            history.board.append((index, changed))
+
+
+class _SnapshotReader:
+    """The older format: every line a whole snapshot of the tree."""
+
+    def __init__(self) -> None:
+        self.history: TreeHistory | None = None
+        self.previous: dict[int, tuple[str, str]] = {}
+        self.previous_ticked: frozenset[int] | None = None
+
+    def add(self, line: dict, path: Path, line_number: int) -> None:
+        _check_snapshot(line, path, line_number)
+        if self.history is None:
+            self.history = TreeHistory(_node_infos(line["nodes"], path, line_number))
+        elif len(line["nodes"]) != len(self.history.nodes):
+            raise InputError(f"{len(line['nodes'])} nodes where the first line has {len(self.history.nodes)}",
+                             file=path, line=line_number, field="nodes")
+        history = self.history
+        index = len(history.times_s)
+        time_s = float(line["time_s"])
+        history.times_s.append(time_s)
+        history.ticks.append(int(line["tick"]))
+        history.durations_ms.append(float(line["duration_ms"]))
+        ticked = []
+        for node in line["nodes"]:
+            node_id, status, message = node["id"], node["status"], node["message"] or ""
+            if status not in STATUSES:
+                raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
+            before = self.previous.get(node_id)
+            if before != (status, message):
+                history.changes.append(Change(index, time_s, node_id, status, message,
+                                              before[0] if before else None))
+                self.previous[node_id] = (status, message)
+            if node["ticked"]:
+                ticked.append(node_id)
+        ticked_set = frozenset(ticked)
+        if ticked_set != self.previous_ticked:
+            history.ticked.append((index, ticked_set))
+            self.previous_ticked = ticked_set
+        if line["blackboard"]:
+            history.board.append((index, line["blackboard"]))
+
+
+def _int(value: Any) -> int:
+    return value if isinstance(value, int) and not isinstance(value, bool) else -1
 
 
 def _is_json(text: str) -> bool:
@@ -166,13 +247,17 @@ def _is_json(text: str) -> bool:
     return True
 
 
-def _parse_line(text: str, path: Path, line_number: int) -> dict:
+def _parse_object(text: str, path: Path, line_number: int) -> dict:
     try:
         line = json.loads(text)
     except json.JSONDecodeError as error:
         raise InputError(f"not JSON ({error.msg} at column {error.colno})", file=path, line=line_number) from None
     if not isinstance(line, dict):
         raise InputError("a tick must be a JSON object", file=path, line=line_number)
+    return line
+
+
+def _check_snapshot(line: dict, path: Path, line_number: int) -> None:
     for key in _LINE_KEYS:
         if key not in line:
             raise InputError("missing", file=path, line=line_number, field=key)
@@ -184,7 +269,6 @@ def _parse_line(text: str, path: Path, line_number: int) -> dict:
         missing = [key for key in _NODE_KEYS if not isinstance(node, dict) or key not in node]
         if missing:
             raise InputError("a node lacks " + ", ".join(missing), file=path, line=line_number, field="nodes")
-    return line
 
 
 def _node_infos(nodes: list[dict], path: Path, line_number: int) -> list[NodeInfo]:

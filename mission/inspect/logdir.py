@@ -1,9 +1,10 @@
 """Opening a flight's log directory: the summary, the status log, and where the tlog and world are.
 
-A directory without ``tree.jsonl``, or with it or ``summary.json`` unreadable, is bad input
-(:class:`InputError`, one line naming the file). A flight cut short (the process killed) leaves
-no ``summary.json``: its log still reads, with the steps taken from the status log. The tlog
-and the world are optional: without them the map has no track, or no obstacles.
+A directory without a status log (``tree.jsonl.gz``, or an older ``tree.jsonl``), or with it
+or ``summary.json`` unreadable, is bad input (:class:`InputError`, one line naming the file).
+A flight cut short (the process killed) leaves no ``summary.json``: its log still reads, with
+the steps taken from the status log. The tlog and the world are optional: without them the
+map has no track, or no obstacles.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import yaml
 from common.errors import InputError
 from mission.inspect.history import TreeHistory, read_history
 from mission.inspect.telemetry import Track, read_track
-from mission.statuslog import MISSION_FILE, SUMMARY, TLOG, TREE_LOG, WORLD_FILE
+from mission.statuslog import MISSION_FILE, SNAPSHOT_TREE_LOG, SUMMARY, TLOG, TREE_LOG, WORLD_FILE, tree_log_path
 
 
 CUT_SHORT = "cut short (no summary.json)"
@@ -74,12 +75,13 @@ def open_log_dir(path: Path | str, *, world: Path | None = None) -> FlightLog:
     path = Path(path)
     if not path.is_dir():
         raise InputError("no such log directory", file=path)
-    if not (path / TREE_LOG).is_file():
-        raise InputError(f"not a flight log: no {TREE_LOG}", file=path)
+    tree_log = tree_log_path(path)
+    if tree_log is None:
+        raise InputError(f"not a flight log: no {TREE_LOG} (nor an older {SNAPSHOT_TREE_LOG})", file=path)
     mission_path = path / MISSION_FILE
     mission_text = mission_path.read_text(encoding="utf-8", errors="replace") if mission_path.is_file() else ""
     summary = _read_summary(path / SUMMARY, mission_text)
-    history = read_history(path / TREE_LOG)
+    history = read_history(tree_log)
     if world is not None and not Path(world).is_file():
         raise InputError("no such world file", file=world, field="--world")
     return FlightLog(path, summary, history, mission_text, Path(world) if world is not None else None)
