@@ -140,6 +140,7 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
 
     from common.signing import load_signing_key
     from sim.clearance import WorldClearance
+    from sim.camera_faults import CameraFaults
     from sim.faults_config import estimate_error_ned
     from sim.sitl import SitlAutopilot, SitlConfig
     from sim.sitl.lockstep import Lockstep
@@ -162,8 +163,11 @@ def dry_run(mission: Mission, log_dir: Path, *, connect: str | None = None, spee
         clearance = WorldClearance(world)
         truth = GroundTruth(lambda: np.asarray(sitl.state.position_ned, dtype=float), people_ned,
                             obstacle_clearance=clearance.obstacle, contact=lambda: sitl.state.contact)
-        # the camera sees from where the vehicle really is, whatever its estimate says
-        camera = capture if camera_faults is None else camera_faults.wrap(capture, lambda: estimate_error_ned(sitl))
+        # The camera sees from where the vehicle really is, whatever its estimate says, faults or
+        # none: an EKF that fuses the executive's fixes moves its estimate off the truth by their
+        # errors, and a frame drawn at the estimate shows the world moved with it, which the next
+        # fix measures again (a dry run with no faults at all corrected 3.4 m and hit a wall).
+        camera = (camera_faults or CameraFaults()).wrap(capture, lambda: estimate_error_ned(sitl))
         # The link's ack timeout runs on the wall clock: scaled down with the speed-up (to a floor
         # a loaded host still meets), a lost ack costs the simulated flight seconds, not minutes.
         return fly(mission, sitl.connect_url, camera, intrinsics, log_dir, seed=seed, ground_truth=truth,

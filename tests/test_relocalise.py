@@ -10,7 +10,7 @@ import pytest
 from flight.telemetry import TelemetryCache
 from flight.world_frame import WorldFrame
 from mission.context import MissionContext
-from mission.relocalise import MAX_SHIFT_RATE_MPS, DriftFilter, Fix, FramePrior, Relocaliser
+from mission.relocalise import FREE_STEP_M, MAX_SHIFT_RATE_MPS, DriftFilter, Fix, FramePrior, Relocaliser
 from mission.schema import Geofence
 from perception.scan_match import ReferenceMap
 
@@ -297,3 +297,46 @@ def test_a_large_correction_goes_in_steps_and_what_is_left_is_kept():
     beside_someone = drift.fed(Fix(60.5, np.array([1.0 - FREE_STEP_M, 0.0]), np.eye(2) * 1e-4, 1.0),
                                CAREFUL_STEP_M)
     assert np.linalg.norm(beside_someone) == pytest.approx(CAREFUL_STEP_M)
+
+
+def test_late_fixes_do_not_ask_again_for_what_was_sent_since_their_frame():
+    # frames matched 2 s after they were taken (a loaded host), an EKF that takes each
+    # correction whole, 0.5 m off at the start and no drift: corrected once, not over and over
+    drift = DriftFilter(0.02)
+    offset_ne, history = np.array([0.5, 0.0]), []
+    offsets = []
+    for step in range(1, 200):
+        t_s = 0.5 * step
+        history.append((t_s, offset_ne.copy()))
+        if step <= 4:
+            continue
+        frame_s, seen_ne = history[-5]            # the frame of four fixes ago
+        drift.predict(t_s)
+        correction = drift.fed(Fix(frame_s, seen_ne, np.eye(2) * 0.0025, 1.0), FREE_STEP_M, now_s=t_s)
+        if correction is not None:
+            offset_ne = offset_ne - correction
+        offsets.append(float(np.linalg.norm(offset_ne)))
+    assert max(offsets) < 0.6 and offsets[-1] < 0.05
+
+
+@pytest.mark.e2e
+@pytest.mark.slow
+def test_with_no_drift_the_fixes_leave_the_estimate_on_the_truth(tmp_path):
+    """The README's dry run: no faults at all, the EKF taking the fixes. Its estimate moves
+    only by the fixes' own errors; the camera must see from the truth, not from the estimate
+    (drawn at the estimate, the world moved with each correction and the next fix asked for it
+    again: 3.4 m corrected and the return flown into the partition wall)."""
+    from mission.dryrun import dry_run
+    from mission.loader import load_mission
+    from mission.schema import PerceptionConfig
+    from perception.camera import CameraIntrinsics
+    import dataclasses
+
+    mission = load_mission("missions/accident_response.yaml")
+    mission = dataclasses.replace(mission, perception=dataclasses.replace(mission.perception, detector="oracle"))
+    assert isinstance(mission.perception, PerceptionConfig)
+    summary = dry_run(mission, tmp_path / "log", speedup=100.0, intrinsics=CameraIntrinsics.d455(320, 240))
+    assert summary["outcome"] == "succeeded", summary["reason"]
+    assert summary["world_frame"]["corrected_by_autopilot"]
+    assert np.linalg.norm(summary["world_frame"]["corrected_ne"]) < 0.5
+    assert summary["position_error_m"]["largest"] < 0.3
