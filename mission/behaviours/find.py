@@ -63,7 +63,7 @@ class TargetTracked(MissionBehaviour):
     is the one nearest it. A track that someone the camera has seen (``NEARER_HITS`` frames, in
     the last ``NEARER_WITHIN_S``) stands nearer the site than, by ``NEARER_BY_M``, is not the one
     yet: the perception is asked for that person by place (``prefer_ne`` in what it looks for)
-    and the step searches on (the yaw scan turns the camera to them), for up to ``PREFER_S``.
+    and the vehicle turns on the spot to face them (RUNNING), for up to ``PREFER_S``.
     Not seen again by then, they are passed over and the track is taken as it is. People known
     to be someone else (another role's track) are never the one.
     """
@@ -124,7 +124,7 @@ class TargetTracked(MissionBehaviour):
         assert self.near_ne is not None
         look_for = self.read(bb.LOOK_FOR) or {}
         radius_m = float(look_for.get("radius_m", math.inf))
-        others_ne = [goal for goal in tracked_goals_ne(exclude_role=self.role)]
+        others_ne = tracked_goals_ne(exclude_role=self.role)
         track_m = float(np.linalg.norm(track_ne - self.near_ne))
         best: tuple[float, np.ndarray] | None = None
         for place_ne in self.ctx.people.recent_ne(self.now_s(), NEARER_WITHIN_S, min_hits=NEARER_HITS):
