@@ -52,6 +52,7 @@ class GoalConfig:
     track_gate_m: a person this close (horizontally) to the current track is the same person.
     site_radius_m: a person this close to the role's expected place may be the one sought.
     confidence_weight: how much low confidence costs, against distance in gate or radius units.
+    exclude_m: a person this close to someone known as another role is that someone.
     """
 
     depth_region_fraction: float = 0.3
@@ -62,6 +63,7 @@ class GoalConfig:
     track_gate_m: float = 1.5
     site_radius_m: float = 4.0
     confidence_weight: float = 0.5
+    exclude_m: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -142,11 +144,12 @@ def select_target(detections: Sequence[Detection], depth_m: np.ndarray | None, i
     earlier). Someone within ``track_gate_m`` of ``prefer_ne`` wins; then a person within
     ``track_gate_m`` of the track; failing that, one within ``site_radius_m`` of the expected
     place; with no reference, the most confident. With a reference but nobody near it the
-    answer is None: a stranger is not the goal. Nobody within ``track_gate_m`` of
-    ``exclude_ne`` (people known to be someone else: the doctor is not the victim) is a candidate.
+    answer is None: a stranger is not the goal. Nobody within ``exclude_m`` of ``exclude_ne``
+    (people known to be someone else: the doctor is not the victim) is a candidate; that is less
+    than two people standing side by side are apart, so the victim the doctor kneels beside is.
     """
     estimates = [e for e in (estimate_goal(d, depth_m, intrinsics, pose, config) for d in detections)
-                 if e is not None and not _near_any(e.goal_ne, exclude_ne, config.track_gate_m)]
+                 if e is not None and not _near_any(e.goal_ne, exclude_ne, config.exclude_m)]
     references: list[tuple[SelectedBy, np.ndarray | None, float]] = []
     if prefer_ne is not None:
         references.append(("preferred", np.asarray(prefer_ne, dtype=float)[:2], config.track_gate_m))

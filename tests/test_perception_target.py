@@ -129,6 +129,9 @@ def test_someone_known_as_another_role_is_never_the_target():
     assert goal is not None and goal.detection is not DETECTIONS[1]
     assert select_target(DETECTIONS[1:2], DEPTH, INTRINSICS, POSE, exclude_ne=[np.array([5.5, 3.1])],
                          config=CONFIG) is None
+    # someone standing beside them (a metre off) is still a candidate: the victim the doctor kneels by
+    goal = select_target(DETECTIONS[1:2], DEPTH, INTRINSICS, POSE, exclude_ne=[np.array([5.5, 2.0])], config=CONFIG)
+    assert goal is not None and goal.detection is DETECTIONS[1]
 
 
 def test_confidence_breaks_a_near_tie_at_the_site():
