@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import threading
 
 from common.errors import InputError
@@ -65,15 +66,18 @@ def run(args: argparse.Namespace) -> int:
         signing_key = load_signing_key(args.signing_key, field="--signing-key")
     sitl = SitlAutopilot(listen=args.listen, speedup=args.speedup, config=config, world_home=home,
                          signing_key=signing_key)
+    # Ctrl-C (SIGINT) or SIGTERM stops it. The handlers are set here rather than left to
+    # Python's default: a process started in the background by a non-interactive shell inherits
+    # SIGINT ignored, and Python then never turns it into KeyboardInterrupt.
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     sitl.start()
     print(f"built-in SITL: connect to {sitl.connect_url} (Ctrl-C to stop)", flush=True)
     try:
-        # wake now and then: a SIGINT the kernel hands to one of the SITL's threads only sets
-        # Python's flag, and a main thread blocked for good would never see it
-        while not threading.Event().wait(0.2):
+        while not stop.wait(0.2):     # woken now and then, so the handler runs promptly
             pass
-    except KeyboardInterrupt:
-        pass
     finally:
         sitl.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
