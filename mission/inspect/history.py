@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from common.errors import InputError
+from mission.statuslog import FORMAT, read_lines
 
 STATUSES = ("INVALID", "RUNNING", "SUCCESS", "FAILURE")
 log = logging.getLogger(__name__)
@@ -115,8 +116,6 @@ def read_history(path: Path) -> TreeHistory:
 
     A last line without its newline is a write the end of the flight cut short: it is left out.
     """
-    from mission.statuslog import FORMAT, read_lines
-
     try:
         lines = read_lines(path)
     except (OSError, zlib.error) as error:
@@ -140,10 +139,43 @@ def read_history(path: Path) -> TreeHistory:
     return reader.history
 
 
-class _CompactReader:
+class _Reader:
+    """What both formats fold into the history: a tick, a node's state, the visited ids, the keys."""
+
+    history: TreeHistory | None
+
+    def __init__(self) -> None:
+        self.previous: dict[int, tuple[str, str]] = {}
+        self.previous_ticked: frozenset[int] | None = None
+
+    def _tick(self, history: TreeHistory, line: dict) -> tuple[int, float]:
+        """Append the tick's time, number and duration; its index and time."""
+        time_s = float(line["time_s"])
+        history.times_s.append(time_s)
+        history.ticks.append(int(line["tick"]))
+        history.durations_ms.append(float(line["duration_ms"]))
+        return len(history.times_s) - 1, time_s
+
+    def _state(self, history: TreeHistory, index: int, time_s: float, node_id: int, status: Any, message: str,
+               path: Path, line_number: int) -> None:
+        if status not in STATUSES:
+            raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
+        before = self.previous.get(node_id)
+        if before != (status, message):
+            history.changes.append(Change(index, time_s, node_id, status, message, before[0] if before else None))
+            self.previous[node_id] = (status, message)
+
+    def _visited(self, history: TreeHistory, index: int, ticked: frozenset[int]) -> None:
+        if ticked != self.previous_ticked:
+            history.ticked.append((index, ticked))
+            self.previous_ticked = ticked
+
+
+class _CompactReader(_Reader):
     """The compact format: the tree once, then per tick what changed (``mission.statuslog``)."""
 
     def __init__(self, header: dict, path: Path, line_number: int) -> None:
+        super().__init__()
         nodes = header.get("nodes")
         if not isinstance(nodes, list) or not nodes:
             raise InputError("must be a non-empty list", file=path, line=line_number, field="nodes")
@@ -152,12 +184,11 @@ class _CompactReader:
             if missing:
                 raise InputError("a node lacks " + ", ".join(missing), file=path, line=line_number, field="nodes")
         self.history = TreeHistory(_node_infos(nodes, path, line_number))
-        self.previous: dict[int, tuple[str, str]] = {}
-        self.previous_ticked: frozenset[int] | None = None
         self.board: dict[str, Any] = {}
 
     def add(self, line: dict, path: Path, line_number: int) -> None:
         history = self.history
+        assert history is not None
         for key in _COMPACT_KEYS:
             if key not in line:
                 raise InputError("missing", file=path, line=line_number, field=key)
@@ -165,27 +196,14 @@ class _CompactReader:
             raise InputError("must be a list", file=path, line=line_number, field="changes")
         if not isinstance(line["blackboard"], dict):
             raise InputError("must be an object", file=path, line=line_number, field="blackboard")
-        index = len(history.times_s)
-        time_s = float(line["time_s"])
-        history.times_s.append(time_s)
-        history.ticks.append(int(line["tick"]))
-        history.durations_ms.append(float(line["duration_ms"]))
+        index, time_s = self._tick(history, line)
         for change in line["changes"]:
             if not isinstance(change, list) or len(change) != 3 or not 0 <= _int(change[0]) < len(history.nodes):
                 raise InputError("each change must be [node id, status, message]", file=path, line=line_number,
                                  field="changes")
-            node_id, status, message = int(change[0]), change[1], change[2] or ""
-            if status not in STATUSES:
-                raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
-            before = self.previous.get(node_id)
-            if before != (status, message):
-                history.changes.append(Change(index, time_s, node_id, status, message, before[0] if before else None))
-                self.previous[node_id] = (status, message)
+            self._state(history, index, time_s, int(change[0]), change[1], change[2] or "", path, line_number)
         if "ticked" in line:
-            ticked = frozenset(int(node_id) for node_id in line["ticked"])
-            if ticked != self.previous_ticked:
-                history.ticked.append((index, ticked))
-                self.previous_ticked = ticked
+            self._visited(history, index, frozenset(int(node_id) for node_id in line["ticked"]))
         # a keyframe repeats every key: only those that differ are changes
         changed = {key: value for key, value in line["blackboard"].items()
                    if not line.get("keyframe") or self.board.get(key, _UNSET) != value}
@@ -194,13 +212,12 @@ class _CompactReader:
             history.board.append((index, changed))
 
 
-class _SnapshotReader:
+class _SnapshotReader(_Reader):
     """The older format: every line a whole snapshot of the tree."""
 
     def __init__(self) -> None:
-        self.history: TreeHistory | None = None
-        self.previous: dict[int, tuple[str, str]] = {}
-        self.previous_ticked: frozenset[int] | None = None
+        super().__init__()
+        self.history = None
 
     def add(self, line: dict, path: Path, line_number: int) -> None:
         _check_snapshot(line, path, line_number)
@@ -210,27 +227,10 @@ class _SnapshotReader:
             raise InputError(f"{len(line['nodes'])} nodes where the first line has {len(self.history.nodes)}",
                              file=path, line=line_number, field="nodes")
         history = self.history
-        index = len(history.times_s)
-        time_s = float(line["time_s"])
-        history.times_s.append(time_s)
-        history.ticks.append(int(line["tick"]))
-        history.durations_ms.append(float(line["duration_ms"]))
-        ticked = []
+        index, time_s = self._tick(history, line)
         for node in line["nodes"]:
-            node_id, status, message = node["id"], node["status"], node["message"] or ""
-            if status not in STATUSES:
-                raise InputError(f"unknown status {status!r}", file=path, line=line_number, field="status")
-            before = self.previous.get(node_id)
-            if before != (status, message):
-                history.changes.append(Change(index, time_s, node_id, status, message,
-                                              before[0] if before else None))
-                self.previous[node_id] = (status, message)
-            if node["ticked"]:
-                ticked.append(node_id)
-        ticked_set = frozenset(ticked)
-        if ticked_set != self.previous_ticked:
-            history.ticked.append((index, ticked_set))
-            self.previous_ticked = ticked_set
+            self._state(history, index, time_s, node["id"], node["status"], node["message"] or "", path, line_number)
+        self._visited(history, index, frozenset(node["id"] for node in line["nodes"] if node["ticked"]))
         if line["blackboard"]:
             history.board.append((index, line["blackboard"]))
 
